@@ -1,0 +1,75 @@
+//! The command-line front end: subcommands, the course's render flags, and
+//! the mapping of every outcome to an exit code (0 success, 2 user error).
+
+pub mod args;
+mod render_cmd;
+
+use crate::error::Error;
+use std::io::Write;
+
+pub use render_cmd::{RenderJob, run_render};
+
+const USAGE: &str = "\
+gridtrace: a ray tracer for the MIT 6.837 scene format
+
+usage:
+  gridtrace demo [-output demo.png]            render the bundled example scene
+  gridtrace -input scene.txt -size 200 200 -output out.tga [flags]
+  gridtrace --help                             every flag
+
+The course's own command lines work as they are (the word `raytracer` in front
+is accepted too).
+";
+
+fn help() -> String {
+    let mut s = String::from(USAGE);
+    s.push_str("\nrender flags (also spelled --name, with - or _):\n");
+    for f in args::FLAGS {
+        let left = format!("-{} {}", f.name, f.values);
+        s.push_str(&format!("  {left:<36} {}\n", f.help));
+    }
+    s.push_str(
+        "\nsubcommands:\n  demo [render flags]   the bundled scene; -output defaults to demo.png\n",
+    );
+    s
+}
+
+/// Runs the program with the arguments after the program name; returns the
+/// process exit code.
+pub fn run(argv: &[String]) -> i32 {
+    let mut words: &[String] = argv;
+    if words.first().map(String::as_str) == Some("raytracer") {
+        words = &words[1..];
+    }
+    let outcome = match words.first().map(String::as_str) {
+        None => {
+            eprint!("{USAGE}");
+            return 2;
+        }
+        Some("-h" | "--help" | "-help" | "help") => {
+            print!("{}", help());
+            return 0;
+        }
+        Some("--version" | "-version") => {
+            println!("gridtrace {}", env!("CARGO_PKG_VERSION"));
+            return 0;
+        }
+        Some("demo") => render_cmd::run_demo(&words[1..]),
+        Some(_) => {
+            args::parse_render_args(words).and_then(|a| run_render(&RenderJob::from_args(a)?))
+        }
+    };
+    match outcome {
+        Ok(()) => 0,
+        Err(e) => {
+            let _ = std::io::stdout().flush();
+            eprintln!("gridtrace: {e}");
+            exit_code(&e)
+        }
+    }
+}
+
+/// Every error the library reports is the user's to fix.
+fn exit_code(_e: &Error) -> i32 {
+    2
+}

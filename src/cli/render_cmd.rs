@@ -1,0 +1,185 @@
+//! The render command: resolved settings from the flags, then load, build,
+//! trace, write, report.
+
+use super::args::{GridSpec, RenderArgs, parse_render_args};
+use crate::accel::{Accelerator, Linear};
+use crate::error::{Error, Result};
+use crate::image::{check_output_path, write_image};
+use crate::render::{Progress, ProgressMode, Scene, ShadingOptions, Tracer, render};
+use crate::scene::{parse_scene_file, parse_scene_with_meshes};
+use crate::stats::{RenderSummary, format_block};
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// The bundled example scene and its mesh, embedded in the binary.
+pub const DEMO_SCENE: &str = include_str!("../../assets/demo.txt");
+pub const DEMO_MESH: (&str, &str) = (
+    "demo_torus.obj",
+    include_str!("../../assets/demo_torus.obj"),
+);
+
+#[derive(Clone, Debug)]
+pub enum SceneSource {
+    File(PathBuf),
+    Demo,
+}
+
+/// Settings derived from the flags, checked before any work is done.
+#[derive(Clone, Debug)]
+pub struct RenderJob {
+    pub source: SceneSource,
+    pub args: RenderArgs,
+}
+
+impl RenderJob {
+    pub fn from_args(args: RenderArgs) -> Result<Self> {
+        let input = args.input.clone().ok_or_else(|| {
+            Error::Usage("no scene given: use -input scene.txt (or `gridtrace demo`)".into())
+        })?;
+        Ok(RenderJob {
+            source: SceneSource::File(input),
+            args,
+        })
+    }
+
+    fn outputs(&self) -> Vec<&Path> {
+        let a = &self.args;
+        a.output
+            .iter()
+            .map(PathBuf::as_path)
+            .chain(a.depth.iter().map(|d| d.2.as_path()))
+            .chain(a.normals.iter().map(PathBuf::as_path))
+            .collect()
+    }
+
+    pub fn load_scene(&self) -> Result<Scene> {
+        let desc = match &self.source {
+            SceneSource::File(path) => {
+                if !path.to_string_lossy().ends_with(".txt") {
+                    return Err(Error::Usage(format!(
+                        "{}: scene files end in .txt (as the course's parser requires)",
+                        path.display()
+                    )));
+                }
+                parse_scene_file(path)?
+            }
+            SceneSource::Demo => {
+                parse_scene_with_meshes(DEMO_SCENE, Path::new("demo.txt"), &[DEMO_MESH])?
+            }
+        };
+        Scene::from_desc(desc)
+    }
+
+    pub fn shading(&self) -> ShadingOptions {
+        ShadingOptions {
+            shadows: self.args.shadows,
+            shade_back: self.args.shade_back,
+            bounces: self.args.bounces,
+            min_weight: self.args.weight,
+        }
+    }
+}
+
+pub fn run_demo(words: &[String]) -> Result<()> {
+    let mut args = parse_render_args(words)?;
+    if args.input.is_some() {
+        return Err(Error::Usage(
+            "demo renders the bundled scene: it takes no -input".into(),
+        ));
+    }
+    if args.output.is_none() {
+        args.output = Some(PathBuf::from("demo.png"));
+    }
+    if args.size == RenderArgs::default().size {
+        args.size = (640, 480);
+    }
+    if args.bounces == 0 {
+        args.bounces = 5;
+        args.weight = args.weight.max(0.01);
+    }
+    if args.grid.is_none() {
+        args.grid = Some(GridSpec::Auto);
+    }
+    let job = RenderJob {
+        source: SceneSource::Demo,
+        args,
+    };
+    run_render(&job)?;
+    if !job.args.quiet
+        && let Some(out) = &job.args.output
+    {
+        eprintln!("wrote {}", out.display());
+    }
+    Ok(())
+}
+
+fn build_accel(_spec: Option<GridSpec>, _scene: &Scene) -> Result<Box<dyn Accelerator>> {
+    Ok(Box::new(Linear))
+}
+
+pub fn run_render(job: &RenderJob) -> Result<()> {
+    let a = &job.args;
+    for out in job.outputs() {
+        check_output_path(out)?;
+    }
+    let scene = job.load_scene()?;
+    if !a.quiet {
+        for w in &scene.warnings {
+            eprintln!("note: {w}");
+        }
+        if !a.ignored.is_empty() {
+            eprintln!(
+                "note: {} only drive the course's OpenGL preview; gridtrace does not use them",
+                a.ignored.join(", ")
+            );
+        }
+    }
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(a.threads.unwrap_or(0))
+        .build()
+        .map_err(|e| Error::Invalid(format!("cannot start worker threads: {e}")))?;
+
+    let (width, height) = a.size;
+    let start = Instant::now();
+    let accel = build_accel(a.grid, &scene)?;
+    let tracer = Tracer {
+        world: &scene.world,
+        accel: accel.as_ref(),
+        materials: &scene.materials,
+        lights: &scene.lights,
+        ambient: scene.ambient,
+        background: scene.background,
+        options: job.shading(),
+    };
+    let mode = if a.quiet {
+        ProgressMode::Quiet
+    } else {
+        ProgressMode::Auto
+    };
+    let tiles = (width.div_ceil(crate::render::TILE) * height.div_ceil(crate::render::TILE)) as u64;
+    let progress = Progress::new(mode, tiles);
+    let (frame, stats) = pool.install(|| render(&scene, &tracer, width, height, &progress));
+    let elapsed = start.elapsed();
+
+    if let Some(out) = &a.output {
+        write_image(out, width, height, &frame.colors())?;
+    }
+    if let Some((t0, t1, out)) = &a.depth {
+        write_image(out, width, height, &frame.depth_image(*t0, *t1))?;
+    }
+    if let Some(out) = &a.normals {
+        write_image(out, width, height, &frame.normal_image())?;
+    }
+    if !a.quiet {
+        let summary = RenderSummary {
+            width,
+            height,
+            scene_bounds: scene.bounds(),
+            grid_cells: accel.grid_cells(),
+            elapsed,
+            stats,
+        };
+        print!("{}", format_block(&summary));
+    }
+    Ok(())
+}

@@ -1,0 +1,124 @@
+//! Orthographic and perspective cameras (FORMAT.md §3, §15.1).
+
+use crate::geometry::Ray;
+use crate::scene::CameraDesc;
+use glam::Vec3;
+
+/// A camera with an orthonormal basis. `direction` is normalised and `up`
+/// re-orthogonalised as the course asks: horizontal = direction x up, then
+/// up = horizontal x direction.
+#[derive(Clone, Copy, Debug)]
+pub struct Camera {
+    center: Vec3,
+    direction: Vec3,
+    horizontal: Vec3,
+    up: Vec3,
+    projection: Projection,
+}
+
+#[derive(Clone, Copy, Debug)]
+enum Projection {
+    /// World-space side of the image plane along the image's larger side.
+    Orthographic { size: f32 },
+    /// tan(angle / 2), the angle spanning the image's larger side.
+    Perspective { tan_half: f32 },
+}
+
+impl Camera {
+    pub fn new(desc: &CameraDesc) -> Self {
+        let (center, direction, up, projection) = match *desc {
+            CameraDesc::Orthographic {
+                center,
+                direction,
+                up,
+                size,
+            } => (center, direction, up, Projection::Orthographic { size }),
+            CameraDesc::Perspective {
+                center,
+                direction,
+                up,
+                angle,
+            } => (
+                center,
+                direction,
+                up,
+                Projection::Perspective {
+                    tan_half: (angle / 2.0).tan(),
+                },
+            ),
+        };
+        let direction = direction.normalize();
+        let horizontal = direction.cross(up).normalize();
+        let up = horizontal.cross(direction);
+        Camera {
+            center,
+            direction,
+            horizontal,
+            up,
+            projection,
+        }
+    }
+
+    /// The smallest `t` an eye ray accepts: orthographic rays come from
+    /// infinity (the course's rule), perspective rays start at the eye.
+    pub fn tmin(&self) -> f32 {
+        match self.projection {
+            Projection::Orthographic { .. } => f32::NEG_INFINITY,
+            Projection::Perspective { .. } => 0.0,
+        }
+    }
+
+    /// The eye ray through image-plane point `(x, y)`, where the image's
+    /// larger side spans `[-0.5, 0.5]` and y points up. Keeping the scale of
+    /// the larger side for both axes keeps pixels square: a 400x200 image is
+    /// the middle band of the 400x400 one.
+    pub fn ray(&self, x: f32, y: f32) -> Ray {
+        match self.projection {
+            Projection::Orthographic { size } => Ray::new(
+                self.center + (x * size) * self.horizontal + (y * size) * self.up,
+                self.direction,
+            ),
+            Projection::Perspective { tan_half } => {
+                let d = self.direction
+                    + (2.0 * x * tan_half) * self.horizontal
+                    + (2.0 * y * tan_half) * self.up;
+                Ray::new(self.center, d.normalize())
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn up_is_reorthogonalised() {
+        let cam = Camera::new(&CameraDesc::Perspective {
+            center: Vec3::ZERO,
+            direction: Vec3::new(0.0, 0.0, -2.0),
+            up: Vec3::new(0.0, 1.0, 1.0),
+            angle: 90f32.to_radians(),
+        });
+        assert!((cam.up - Vec3::Y).length() < 1e-6);
+        assert!((cam.horizontal - Vec3::X).length() < 1e-6);
+        // The image corner at x = 0.5 is 45 degrees off axis.
+        let r = cam.ray(0.5, 0.0);
+        assert!((r.direction - Vec3::new(1.0, 0.0, -1.0).normalize()).length() < 1e-6);
+        assert_eq!(cam.tmin(), 0.0);
+    }
+
+    #[test]
+    fn orthographic_rays_are_parallel_and_offset() {
+        let cam = Camera::new(&CameraDesc::Orthographic {
+            center: Vec3::new(0.0, 0.0, 10.0),
+            direction: Vec3::NEG_Z,
+            up: Vec3::Y,
+            size: 4.0,
+        });
+        let r = cam.ray(0.5, -0.25);
+        assert_eq!(r.direction, Vec3::NEG_Z);
+        assert!((r.origin - Vec3::new(2.0, -1.0, 10.0)).length() < 1e-6);
+        assert_eq!(cam.tmin(), f32::NEG_INFINITY);
+    }
+}

@@ -1,0 +1,195 @@
+//! Rendering: cameras, lights, materials and the recursive tracer, run in
+//! parallel over image tiles.
+//!
+//! Each tile is traced by one task with its own statistics counters; tiles
+//! are collected in order and counters summed afterwards, so the image and
+//! the statistics are the same bytes for any number of threads.
+
+pub mod camera;
+pub mod light;
+pub mod material;
+pub mod noise;
+pub mod progress;
+pub mod shade;
+
+pub use camera::Camera;
+pub use material::Materials;
+pub use progress::{Progress, ProgressMode};
+pub use shade::{ShadingOptions, Tracer};
+
+use crate::error::{Error, Result};
+use crate::geometry::Aabb;
+use crate::scene::{LightDesc, SceneDesc, flatten};
+use crate::stats::RayStats;
+use crate::world::World;
+use glam::Vec3;
+use rayon::prelude::*;
+
+/// A scene ready to render: flattened primitives plus everything shading
+/// needs.
+pub struct Scene {
+    pub camera: Camera,
+    pub world: World,
+    pub materials: Materials,
+    pub lights: Vec<LightDesc>,
+    pub ambient: Vec3,
+    pub background: Vec3,
+    pub warnings: Vec<String>,
+}
+
+impl Scene {
+    pub fn from_desc(desc: SceneDesc) -> Result<Self> {
+        let camera = desc.camera.as_ref().map(Camera::new).ok_or_else(|| {
+            Error::Invalid(
+                "the scene has no camera (OrthographicCamera or PerspectiveCamera)".into(),
+            )
+        })?;
+        let world = flatten(&desc)?;
+        Ok(Scene {
+            camera,
+            world,
+            materials: Materials::new(desc.materials),
+            lights: desc.lights,
+            ambient: desc.ambient,
+            background: desc.background,
+            warnings: desc.warnings,
+        })
+    }
+
+    /// The course's "scene bounds": the box of the bounded primitives.
+    pub fn bounds(&self) -> Option<Aabb> {
+        let b = self.world.bounds();
+        (!b.is_empty()).then_some(b)
+    }
+}
+
+/// What one pixel's eye ray found.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Sample {
+    pub color: Vec3,
+    /// Hit parameter of the eye ray, `None` for a miss.
+    pub t: Option<f32>,
+    /// Unit geometric normal at the eye hit (zero for a miss).
+    pub normal: Vec3,
+}
+
+/// A rendered picture, rows from the top.
+#[derive(Clone, Debug)]
+pub struct Frame {
+    pub width: u32,
+    pub height: u32,
+    pub samples: Vec<Sample>,
+}
+
+/// Side of the square tiles the image is cut into for threads.
+pub const TILE: u32 = 16;
+
+/// Image-plane coordinates of the centre of pixel `(i, j)`, `j` counted from
+/// the bottom row, where the larger image side spans [-0.5, 0.5].
+pub fn pixel_to_plane(i: u32, j: u32, width: u32, height: u32) -> (f32, f32) {
+    let side = width.max(height) as f32;
+    (
+        (i as f32 + 0.5 - width as f32 / 2.0) / side,
+        (j as f32 + 0.5 - height as f32 / 2.0) / side,
+    )
+}
+
+/// Runs `pixel(i, j_from_bottom, stats)` for every pixel, in parallel over
+/// tiles on the current rayon pool, and returns the samples (rows from the
+/// top) with the merged statistics.
+pub fn render_pixels<F>(width: u32, height: u32, progress: &Progress, pixel: F) -> (Frame, RayStats)
+where
+    F: Fn(u32, u32, &mut RayStats) -> Sample + Sync,
+{
+    let tiles_x = width.div_ceil(TILE);
+    let tiles_y = height.div_ceil(TILE);
+    let results: Vec<(Vec<Sample>, RayStats)> = (0..tiles_x * tiles_y)
+        .into_par_iter()
+        .map(|tile| {
+            let (tx, ty) = (tile % tiles_x, tile / tiles_x);
+            let (x0, y0) = (tx * TILE, ty * TILE);
+            let (x1, y1) = ((x0 + TILE).min(width), (y0 + TILE).min(height));
+            let mut stats = RayStats::default();
+            let mut out = Vec::with_capacity(((x1 - x0) * (y1 - y0)) as usize);
+            for row in y0..y1 {
+                let j = height - 1 - row;
+                for i in x0..x1 {
+                    out.push(pixel(i, j, &mut stats));
+                }
+            }
+            progress.advance();
+            (out, stats)
+        })
+        .collect();
+    progress.finish();
+
+    let blank = Sample {
+        color: Vec3::ZERO,
+        t: None,
+        normal: Vec3::ZERO,
+    };
+    let mut samples = vec![blank; width as usize * height as usize];
+    let mut total = RayStats::default();
+    for (tile, (out, stats)) in results.into_iter().enumerate() {
+        let tile = tile as u32;
+        let (x0, y0) = ((tile % tiles_x) * TILE, (tile / tiles_x) * TILE);
+        let w = (x0 + TILE).min(width) - x0;
+        for (k, s) in out.into_iter().enumerate() {
+            let (dx, dy) = (k as u32 % w, k as u32 / w);
+            samples[((y0 + dy) * width + x0 + dx) as usize] = s;
+        }
+        total.merge(&stats);
+    }
+    (
+        Frame {
+            width,
+            height,
+            samples,
+        },
+        total,
+    )
+}
+
+/// Ray traces the scene through `tracer` (the normal render).
+pub fn render(
+    scene: &Scene,
+    tracer: &Tracer,
+    width: u32,
+    height: u32,
+    progress: &Progress,
+) -> (Frame, RayStats) {
+    let tmin = scene.camera.tmin();
+    render_pixels(width, height, progress, |i, j, stats| {
+        let (x, y) = pixel_to_plane(i, j, width, height);
+        let ray = scene.camera.ray(x, y);
+        let (color, hit) = tracer.trace_eye(&ray, tmin, stats);
+        Sample {
+            color,
+            t: hit.map(|h| h.0),
+            normal: hit.map(|h| h.1).unwrap_or(Vec3::ZERO),
+        }
+    })
+}
+
+impl Frame {
+    pub fn colors(&self) -> Vec<Vec3> {
+        self.samples.iter().map(|s| s.color).collect()
+    }
+
+    /// Depth visualisation: white at `t <= t0`, black at `t >= t1` and for
+    /// misses (the handout's rule: clamp, do not cut).
+    pub fn depth_image(&self, t0: f32, t1: f32) -> Vec<Vec3> {
+        self.samples
+            .iter()
+            .map(|s| match s.t {
+                Some(t) => Vec3::splat(((t1 - t) / (t1 - t0)).clamp(0.0, 1.0)),
+                None => Vec3::ZERO,
+            })
+            .collect()
+    }
+
+    /// Normal visualisation: |n| per axis as RGB, misses black.
+    pub fn normal_image(&self) -> Vec<Vec3> {
+        self.samples.iter().map(|s| s.normal.abs()).collect()
+    }
+}

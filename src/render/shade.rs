@@ -1,0 +1,231 @@
+//! The recursive tracer: local Phong shading with shadows, then reflection
+//! and refraction (FORMAT.md §15.2–15.5).
+
+use super::light::illuminate;
+use super::material::Materials;
+use crate::accel::Accelerator;
+use crate::geometry::Ray;
+use crate::scene::LightDesc;
+use crate::stats::RayStats;
+use crate::world::{Hit, World};
+use glam::Vec3;
+
+/// How rays are shaded; the course's flags.
+#[derive(Clone, Copy, Debug)]
+pub struct ShadingOptions {
+    pub shadows: bool,
+    pub shade_back: bool,
+    /// Secondary segments allowed below an eye ray (`-bounces`).
+    pub bounces: u32,
+    /// Rays whose accumulated weight falls below this are not cast (`-weight`).
+    pub min_weight: f32,
+}
+
+impl Default for ShadingOptions {
+    fn default() -> Self {
+        ShadingOptions {
+            shadows: true,
+            shade_back: false,
+            bounces: 0,
+            min_weight: 0.0,
+        }
+    }
+}
+
+/// Everything a ray needs to be shaded; shared read-only by all threads.
+pub struct Tracer<'a> {
+    pub world: &'a World,
+    pub accel: &'a dyn Accelerator,
+    pub materials: &'a Materials,
+    pub lights: &'a [LightDesc],
+    pub ambient: Vec3,
+    pub background: Vec3,
+    pub options: ShadingOptions,
+}
+
+/// Where a secondary ray leaving `p` in direction `dir` starts: pushed off
+/// the surface along the normal, to the side the ray leaves from, so it
+/// cannot re-hit the surface it leaves. The push grows with the size of the
+/// coordinates, since f32 spacing does.
+#[inline]
+pub fn offset_origin(p: Vec3, normal: Vec3, dir: Vec3) -> Vec3 {
+    let eps = 1e-4 * p.abs().max_element().max(1.0);
+    let side = if dir.dot(normal) >= 0.0 { 1.0 } else { -1.0 };
+    p + (eps * side) * normal
+}
+
+/// Mirror direction; independent of which way `normal` faces.
+#[inline]
+pub fn reflect(d: Vec3, normal: Vec3) -> Vec3 {
+    (d - 2.0 * d.dot(normal) * normal).normalize()
+}
+
+/// Refracted direction and the index of the medium it enters, or `None` on
+/// total internal reflection. `normal` is the geometric normal: the side test
+/// does not depend on `-shade_back`.
+pub fn refract(d: Vec3, normal: Vec3, current_ior: f32, material_ior: f32) -> Option<(Vec3, f32)> {
+    let entering = d.dot(normal) < 0.0;
+    let (n, eta_i, eta_t) = if entering {
+        (normal, current_ior, material_ior)
+    } else {
+        (-normal, material_ior, 1.0)
+    };
+    let i = -d;
+    let eta = eta_i / eta_t;
+    let cos = n.dot(i);
+    let k = 1.0 - eta * eta * (1.0 - cos * cos);
+    if k < 0.0 {
+        return None;
+    }
+    let t = (eta * cos - k.sqrt()) * n - eta * i;
+    Some((t.normalize(), eta_t))
+}
+
+impl Tracer<'_> {
+    /// Traces a ray and returns its colour; counts it as a non-shadow ray.
+    pub fn trace(
+        &self,
+        ray: &Ray,
+        tmin: f32,
+        depth: u32,
+        weight: f32,
+        ior: f32,
+        stats: &mut RayStats,
+    ) -> Vec3 {
+        stats.non_shadow_rays += 1;
+        match self
+            .accel
+            .intersect(self.world, ray, tmin, f32::INFINITY, stats)
+        {
+            Some(hit) => self.shade(ray, &hit, depth, weight, ior, stats),
+            None => self.background,
+        }
+    }
+
+    /// The eye ray's trace, also returning its hit for depth and normal images.
+    pub fn trace_eye(
+        &self,
+        ray: &Ray,
+        tmin: f32,
+        stats: &mut RayStats,
+    ) -> (Vec3, Option<(f32, Vec3)>) {
+        stats.non_shadow_rays += 1;
+        match self
+            .accel
+            .intersect(self.world, ray, tmin, f32::INFINITY, stats)
+        {
+            Some(hit) => {
+                let normal = self.world.normal_at(&hit, ray);
+                (
+                    self.shade(ray, &hit, 0, 1.0, 1.0, stats),
+                    Some((hit.t, normal)),
+                )
+            }
+            None => (self.background, None),
+        }
+    }
+
+    fn shade(
+        &self,
+        ray: &Ray,
+        hit: &Hit,
+        depth: u32,
+        weight: f32,
+        ior: f32,
+        stats: &mut RayStats,
+    ) -> Vec3 {
+        let p = ray.at(hit.t);
+        let d = ray.direction;
+        let geometric = self.world.normal_at(hit, ray);
+        let n = if self.options.shade_back && geometric.dot(d) > 0.0 {
+            -geometric
+        } else {
+            geometric
+        };
+        let material = self.world.material_of(hit.prim);
+        let surface = self.materials.surface(material, p);
+        let view = -d;
+
+        let mut color = self.ambient * surface.diffuse;
+        for light in self.lights {
+            let lit = illuminate(light, p);
+            if self.options.shadows {
+                stats.shadow_rays += 1;
+                let shadow = Ray::new(offset_origin(p, geometric, lit.to_light), lit.to_light);
+                if self
+                    .accel
+                    .occluded(self.world, &shadow, 0.0, lit.distance, stats)
+                {
+                    continue;
+                }
+            }
+            let n_dot_l = n.dot(lit.to_light);
+            // Both terms are gated on the light being in front of the
+            // surface (the course's OpenGL default; FORMAT.md §15.3 (b)).
+            if n_dot_l > 0.0 {
+                color += lit.color * surface.diffuse * n_dot_l;
+                let h = (lit.to_light + view).normalize_or_zero();
+                color += lit.color * self.materials.specular(material, p, n.dot(h).max(0.0));
+            }
+        }
+
+        if depth < self.options.bounces {
+            if surface.reflective != Vec3::ZERO {
+                let w = weight * surface.reflective.length();
+                if w >= self.options.min_weight {
+                    let r = reflect(d, geometric);
+                    let child = Ray::new(offset_origin(p, geometric, r), r);
+                    color += surface.reflective * self.trace(&child, 0.0, depth + 1, w, ior, stats);
+                }
+            }
+            if surface.transparent != Vec3::ZERO {
+                let w = weight * surface.transparent.length();
+                if w >= self.options.min_weight
+                    && let Some((t, new_ior)) =
+                        refract(d, geometric, ior, surface.index_of_refraction)
+                {
+                    let child = Ray::new(offset_origin(p, geometric, t), t);
+                    color +=
+                        surface.transparent * self.trace(&child, 0.0, depth + 1, w, new_ior, stats);
+                }
+            }
+        }
+        color
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn refraction_with_equal_indices_goes_straight() {
+        let d = Vec3::new(1.0, -1.0, 0.0).normalize();
+        let (t, ior) = refract(d, Vec3::Y, 1.0, 1.0).unwrap();
+        assert!((t - d).length() < 1e-6);
+        assert_eq!(ior, 1.0);
+    }
+
+    #[test]
+    fn total_internal_reflection_inside_dense_glass() {
+        // Leaving glass of index 2 at 45 degrees: sin = 1.41 > 1.
+        let d = Vec3::new(1.0, 1.0, 0.0).normalize();
+        assert!(refract(d, Vec3::Y, 2.0, 2.0).is_none());
+        // Snell's law when entering.
+        let d = Vec3::new(1.0, -1.0, 0.0).normalize();
+        let (t, ior) = refract(d, Vec3::Y, 1.0, 1.5).unwrap();
+        assert_eq!(ior, 1.5);
+        assert!((t.x - (0.5f32.sqrt() / 1.5)).abs() < 1e-6);
+    }
+
+    #[test]
+    fn offset_goes_to_the_leaving_side() {
+        let p = Vec3::ZERO;
+        assert!(offset_origin(p, Vec3::Y, Vec3::new(0.0, 1.0, 1.0)).y > 0.0);
+        assert!(offset_origin(p, Vec3::Y, Vec3::new(0.0, -1.0, 1.0)).y < 0.0);
+        assert_eq!(
+            reflect(Vec3::new(1.0, -1.0, 0.0).normalize(), Vec3::NEG_Y),
+            Vec3::new(1.0, 1.0, 0.0).normalize()
+        );
+    }
+}

@@ -1,0 +1,728 @@
+//! Recursive-descent parser for the 6.837 scene format (FORMAT.md §1–8).
+//!
+//! ```text
+//! Materials { numMaterials 1  PhongMaterial { diffuseColor 1 0 0 } }
+//! Group { numObjects 1  MaterialIndex 0  Sphere { center 0 0 0 radius 1 } }
+//! ```
+//!
+//! Every error names the file, line and column of the offending token and
+//! says what was expected and what was found.
+
+use super::desc::*;
+use super::lexer::{Token, tokenize};
+use super::obj;
+use crate::error::{Error, Location, Result};
+use glam::{Mat4, Vec3};
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+/// Reads and parses a scene file; OBJ meshes are loaded as they are met.
+pub fn parse_scene_file(path: &Path) -> Result<SceneDesc> {
+    let text = std::fs::read_to_string(path).map_err(|e| Error::file(path, e))?;
+    parse_scene(&text, path)
+}
+
+/// Parses scene text; `path` names the file in messages, and its folder is
+/// the first place OBJ files are looked for.
+pub fn parse_scene(text: &str, path: &Path) -> Result<SceneDesc> {
+    parse_scene_with_meshes(text, path, &[])
+}
+
+/// Like [`parse_scene`], but OBJ names listed in `embedded` (name, text) are
+/// read from memory instead of the file system: the bundled demo scene.
+pub fn parse_scene_with_meshes(
+    text: &str,
+    path: &Path,
+    embedded: &[(&str, &str)],
+) -> Result<SceneDesc> {
+    let (tokens, end) = tokenize(text);
+    let mut parser = Parser {
+        tokens,
+        pos: 0,
+        end,
+        file: path.to_path_buf(),
+        scene_dir: path.parent().map(Path::to_path_buf).unwrap_or_default(),
+        current_material: None,
+        meshes: HashMap::new(),
+        embedded,
+    };
+    parser.scene()
+}
+
+struct Parser<'a> {
+    tokens: Vec<Token<'a>>,
+    pos: usize,
+    end: (u32, u32),
+    file: PathBuf,
+    scene_dir: PathBuf,
+    /// The material every primitive parsed from now on captures.
+    current_material: Option<usize>,
+    /// Meshes already read, so a file used by several objects is read once.
+    meshes: HashMap<String, Arc<Mesh>>,
+    embedded: &'a [(&'a str, &'a str)],
+}
+
+fn describe(tok: Option<&Token>) -> String {
+    match tok {
+        Some(t) => format!("`{}`", t.text),
+        None => "end of file".to_string(),
+    }
+}
+
+impl<'a> Parser<'a> {
+    fn location_of(&self, tok: Option<&Token>) -> Location {
+        let (line, column) = tok.map(|t| (t.line, t.column)).unwrap_or(self.end);
+        Location {
+            file: self.file.clone(),
+            line,
+            column,
+        }
+    }
+
+    fn error_at(&self, index: usize, message: String) -> Error {
+        Error::Parse {
+            location: self.location_of(self.tokens.get(index)),
+            message,
+        }
+    }
+
+    /// "expected X, found Y" at the next token.
+    fn expected(&self, what: &str) -> Error {
+        let found = describe(self.tokens.get(self.pos));
+        self.error_at(self.pos, format!("expected {what}, found {found}"))
+    }
+
+    fn peek(&self) -> Option<&'a str> {
+        self.tokens.get(self.pos).map(|t| t.text)
+    }
+
+    fn next(&mut self, what: &str) -> Result<&'a str> {
+        match self.tokens.get(self.pos) {
+            Some(t) => {
+                self.pos += 1;
+                Ok(t.text)
+            }
+            None => Err(self.expected(what)),
+        }
+    }
+
+    fn expect(&mut self, word: &str) -> Result<()> {
+        if self.peek() == Some(word) {
+            self.pos += 1;
+            Ok(())
+        } else {
+            Err(self.expected(&format!("`{word}`")))
+        }
+    }
+
+    fn float(&mut self, what: &str) -> Result<f32> {
+        let at = self.pos;
+        let text = self.next(what)?;
+        match text.parse::<f32>() {
+            Ok(v) if v.is_finite() => Ok(v),
+            Ok(_) => Err(self.error_at(
+                at,
+                format!("expected a finite number for {what}, found `{text}`"),
+            )),
+            Err(_) => {
+                Err(self.error_at(at, format!("expected a number for {what}, found `{text}`")))
+            }
+        }
+    }
+
+    fn int(&mut self, what: &str) -> Result<i64> {
+        let at = self.pos;
+        let text = self.next(what)?;
+        text.parse::<i64>().map_err(|_| {
+            self.error_at(
+                at,
+                format!("expected an integer for {what}, found `{text}`"),
+            )
+        })
+    }
+
+    fn count(&mut self, what: &str) -> Result<usize> {
+        let at = self.pos;
+        let n = self.int(what)?;
+        usize::try_from(n)
+            .map_err(|_| self.error_at(at, format!("{what} must not be negative, found {n}")))
+    }
+
+    fn vec3(&mut self, what: &str) -> Result<Vec3> {
+        Ok(Vec3::new(
+            self.float(what)?,
+            self.float(what)?,
+            self.float(what)?,
+        ))
+    }
+
+    /// `keyword VEC3`, in a strictly ordered block.
+    fn field_vec3(&mut self, keyword: &str) -> Result<Vec3> {
+        self.expect(keyword)?;
+        self.vec3(keyword)
+    }
+
+    fn field_float(&mut self, keyword: &str) -> Result<f32> {
+        self.expect(keyword)?;
+        self.float(keyword)
+    }
+
+    fn scene(&mut self) -> Result<SceneDesc> {
+        let mut scene = SceneDesc::default();
+        while let Some(word) = self.peek() {
+            match word {
+                "OrthographicCamera" | "PerspectiveCamera" => scene.camera = Some(self.camera()?),
+                "Background" => self.background(&mut scene)?,
+                "Lights" => scene.lights = self.lights()?,
+                "Materials" => scene.materials = self.materials()?,
+                "Group" => {
+                    let materials = scene.materials.len();
+                    scene.root = Some(self.group(materials)?);
+                }
+                _ => {
+                    return Err(self.expected(
+                        "OrthographicCamera, PerspectiveCamera, Background, Lights, Materials or Group",
+                    ));
+                }
+            }
+        }
+        if scene.lights.is_empty() {
+            scene.ambient = Vec3::ONE;
+            scene.warnings.push(
+                "the scene has no lights: ambient light set to 1 1 1 (as the course parser does)"
+                    .into(),
+            );
+        }
+        Ok(scene)
+    }
+
+    fn camera(&mut self) -> Result<CameraDesc> {
+        let kind = self.next("a camera")?;
+        self.expect("{")?;
+        let center = self.field_vec3("center")?;
+        let dir_at = self.pos + 1;
+        let direction = self.field_vec3("direction")?;
+        let up_at = self.pos + 1;
+        let up = self.field_vec3("up")?;
+        if direction.length_squared() == 0.0 {
+            return Err(self.error_at(dir_at, "camera direction must not be zero".into()));
+        }
+        if direction.cross(up).length_squared()
+            <= 1e-12 * direction.length_squared() * up.length_squared()
+        {
+            return Err(self.error_at(
+                up_at,
+                "camera up must not be zero or parallel to direction".into(),
+            ));
+        }
+        let camera = if kind == "OrthographicCamera" {
+            let at = self.pos + 1;
+            let size = self.field_float("size")?;
+            if size <= 0.0 {
+                return Err(self.error_at(
+                    at,
+                    format!("orthographic size must be positive, found {size}"),
+                ));
+            }
+            CameraDesc::Orthographic {
+                center,
+                direction,
+                up,
+                size,
+            }
+        } else {
+            let at = self.pos + 1;
+            let angle = self.field_float("angle")?;
+            if !(angle > 0.0 && angle < 180.0) {
+                return Err(self.error_at(
+                    at,
+                    format!("perspective angle must be between 0 and 180 degrees, found {angle}"),
+                ));
+            }
+            CameraDesc::Perspective {
+                center,
+                direction,
+                up,
+                angle: angle.to_radians(),
+            }
+        };
+        self.expect("}")?;
+        Ok(camera)
+    }
+
+    fn background(&mut self, scene: &mut SceneDesc) -> Result<()> {
+        self.expect("Background")?;
+        self.expect("{")?;
+        loop {
+            match self.peek() {
+                Some("color") => scene.background = self.field_vec3("color")?,
+                Some("ambientLight") => scene.ambient = self.field_vec3("ambientLight")?,
+                Some("}") => break,
+                _ => return Err(self.expected("`color`, `ambientLight` or `}`")),
+            }
+        }
+        self.expect("}")
+    }
+
+    fn lights(&mut self) -> Result<Vec<LightDesc>> {
+        self.expect("Lights")?;
+        self.expect("{")?;
+        self.expect("numLights")?;
+        let n = self.count("numLights")?;
+        let mut lights = Vec::with_capacity(n.min(1024));
+        for _ in 0..n {
+            lights.push(match self.peek() {
+                Some("DirectionalLight") => {
+                    self.pos += 1;
+                    self.expect("{")?;
+                    let at = self.pos + 1;
+                    let direction = self.field_vec3("direction")?;
+                    if direction.length_squared() == 0.0 {
+                        return Err(self.error_at(at, "light direction must not be zero".into()));
+                    }
+                    let color = self.field_vec3("color")?;
+                    self.expect("}")?;
+                    LightDesc::Directional {
+                        direction: direction.normalize(),
+                        color,
+                    }
+                }
+                Some("PointLight") => {
+                    self.pos += 1;
+                    self.expect("{")?;
+                    let position = self.field_vec3("position")?;
+                    let color = self.field_vec3("color")?;
+                    let attenuation = if self.peek() == Some("attenuation") {
+                        self.field_vec3("attenuation")?
+                    } else {
+                        Vec3::new(1.0, 0.0, 0.0)
+                    };
+                    self.expect("}")?;
+                    LightDesc::Point {
+                        position,
+                        color,
+                        attenuation,
+                    }
+                }
+                Some("}") => {
+                    return Err(self.error_at(
+                        self.pos,
+                        format!(
+                            "numLights is {n} but only {} lights were given",
+                            lights.len()
+                        ),
+                    ));
+                }
+                _ => return Err(self.expected("DirectionalLight or PointLight")),
+            });
+        }
+        if self.peek() != Some("}") {
+            return Err(self.expected(&format!("`}}` after {n} lights (numLights)")));
+        }
+        self.expect("}")?;
+        Ok(lights)
+    }
+
+    fn materials(&mut self) -> Result<Vec<MaterialDesc>> {
+        self.expect("Materials")?;
+        self.expect("{")?;
+        self.expect("numMaterials")?;
+        let n = self.count("numMaterials")?;
+        let mut materials = Vec::with_capacity(n.min(1024));
+        for _ in 0..n {
+            if self.peek() == Some("}") {
+                return Err(self.error_at(
+                    self.pos,
+                    format!(
+                        "numMaterials is {n} but only {} materials were given",
+                        materials.len()
+                    ),
+                ));
+            }
+            let index = materials.len();
+            materials.push(self.material(index)?);
+        }
+        if self.peek() != Some("}") {
+            return Err(self.expected(&format!("`}}` after {n} materials (numMaterials)")));
+        }
+        self.expect("}")?;
+        Ok(materials)
+    }
+
+    fn material(&mut self, index: usize) -> Result<MaterialDesc> {
+        match self.peek() {
+            Some("PhongMaterial") | Some("Material") => {
+                self.pos += 1;
+                self.phong().map(MaterialDesc::Phong)
+            }
+            Some(kind @ ("Checkerboard" | "Noise" | "Marble" | "Wood")) => {
+                self.pos += 1;
+                self.texture(kind, index)
+            }
+            _ => Err(self.expected("PhongMaterial, Material, Checkerboard, Noise, Marble or Wood")),
+        }
+    }
+
+    fn phong(&mut self) -> Result<PhongDesc> {
+        self.expect("{")?;
+        let mut m = PhongDesc::default();
+        loop {
+            match self.peek() {
+                Some("diffuseColor") => m.diffuse = self.field_vec3("diffuseColor")?,
+                Some("specularColor") => m.specular = self.field_vec3("specularColor")?,
+                Some("exponent") => m.exponent = self.field_float("exponent")?,
+                Some("reflectiveColor") => m.reflective = self.field_vec3("reflectiveColor")?,
+                Some("transparentColor") => m.transparent = self.field_vec3("transparentColor")?,
+                Some("indexOfRefraction") => {
+                    let at = self.pos + 1;
+                    m.index_of_refraction = self.field_float("indexOfRefraction")?;
+                    if m.index_of_refraction <= 0.0 {
+                        return Err(self.error_at(at, "indexOfRefraction must be positive".into()));
+                    }
+                }
+                Some("}") => break,
+                _ => {
+                    return Err(self.expected(
+                        "a PhongMaterial field (diffuseColor, specularColor, exponent, reflectiveColor, \
+                         transparentColor, indexOfRefraction) or `}`",
+                    ));
+                }
+            }
+        }
+        self.expect("}")?;
+        Ok(m)
+    }
+
+    /// A reference from a texture to an earlier material.
+    fn texture_part(&mut self, index: usize) -> Result<usize> {
+        self.expect("materialIndex")?;
+        let at = self.pos;
+        let i = self.int("materialIndex")?;
+        if i < 0 || i as usize >= index {
+            return Err(self.error_at(
+                at,
+                format!(
+                    "materialIndex {i} must refer to an earlier material (0..{}) of the list: \
+                     this texture is material {index}",
+                    index as i64 - 1
+                ),
+            ));
+        }
+        Ok(i as usize)
+    }
+
+    fn texture(&mut self, kind: &str, index: usize) -> Result<MaterialDesc> {
+        self.expect("{")?;
+        let texture_from_world = if self.peek() == Some("Transform") {
+            self.pos += 1;
+            self.expect("{")?;
+            let m = self.transform_ops()?;
+            self.expect("}")
+                .map_err(|_| self.expected("a transform operation or `}`"))?;
+            m
+        } else {
+            Mat4::IDENTITY
+        };
+        let first = self.texture_part(index)?;
+        let second = self.texture_part(index)?;
+        let material = if kind == "Checkerboard" {
+            MaterialDesc::Checkerboard {
+                texture_from_world,
+                first,
+                second,
+            }
+        } else {
+            self.expect("octaves")?;
+            let at = self.pos;
+            let octaves = self.int("octaves")?;
+            if !(0..=32).contains(&octaves) {
+                return Err(self.error_at(
+                    at,
+                    format!("octaves must be between 0 and 32, found {octaves}"),
+                ));
+            }
+            let (noise_kind, frequency, amplitude) = match kind {
+                "Noise" => (NoiseKind::Noise, 1.0, 1.0),
+                _ => {
+                    let f = self.field_float("frequency")?;
+                    let a = self.field_float("amplitude")?;
+                    let k = if kind == "Marble" {
+                        NoiseKind::Marble
+                    } else {
+                        NoiseKind::Wood
+                    };
+                    (k, f, a)
+                }
+            };
+            MaterialDesc::Noise {
+                kind: noise_kind,
+                texture_from_world,
+                first,
+                second,
+                octaves: octaves as u32,
+                frequency,
+                amplitude,
+            }
+        };
+        self.expect("}")?;
+        Ok(material)
+    }
+
+    /// Reads transform operations until a token that is not one, composing
+    /// them as the course does: each op multiplies on the right, so the first
+    /// op listed is applied last.
+    fn transform_ops(&mut self) -> Result<Mat4> {
+        let mut m = Mat4::IDENTITY;
+        loop {
+            let op = match self.peek() {
+                Some("Scale") => {
+                    self.pos += 1;
+                    Mat4::from_scale(self.vec3("Scale")?)
+                }
+                Some("UniformScale") => {
+                    self.pos += 1;
+                    Mat4::from_scale(Vec3::splat(self.float("UniformScale")?))
+                }
+                Some("Translate") => {
+                    self.pos += 1;
+                    Mat4::from_translation(self.vec3("Translate")?)
+                }
+                Some("XRotate") => {
+                    self.pos += 1;
+                    Mat4::from_rotation_x(self.float("XRotate")?.to_radians())
+                }
+                Some("YRotate") => {
+                    self.pos += 1;
+                    Mat4::from_rotation_y(self.float("YRotate")?.to_radians())
+                }
+                Some("ZRotate") => {
+                    self.pos += 1;
+                    Mat4::from_rotation_z(self.float("ZRotate")?.to_radians())
+                }
+                Some("Rotate") => {
+                    self.pos += 1;
+                    self.expect("{")?;
+                    let at = self.pos;
+                    let axis = self.vec3("the Rotate axis")?;
+                    let degrees = self.float("the Rotate angle")?;
+                    self.expect("}")?;
+                    if axis.length_squared() == 0.0 {
+                        return Err(self.error_at(at, "Rotate axis must not be zero".into()));
+                    }
+                    Mat4::from_axis_angle(axis.normalize(), degrees.to_radians())
+                }
+                Some("Matrix") => {
+                    self.pos += 1;
+                    self.expect("{")?;
+                    let mut rows = [0f32; 16];
+                    for v in rows.iter_mut() {
+                        *v = self.float("a Matrix entry")?;
+                    }
+                    self.expect("}")?;
+                    // The file is row-major; glam is column-major.
+                    Mat4::from_cols_array(&rows).transpose()
+                }
+                _ => return Ok(m),
+            };
+            m *= op;
+        }
+    }
+
+    fn object(&mut self, materials: usize) -> Result<ObjectDesc> {
+        match self.peek() {
+            Some("Group") => self.group(materials),
+            Some("Sphere") => {
+                let at = self.pos;
+                self.pos += 1;
+                self.expect("{")?;
+                let center = self.field_vec3("center")?;
+                let r_at = self.pos + 1;
+                let radius = self.field_float("radius")?;
+                if radius <= 0.0 {
+                    return Err(self.error_at(
+                        r_at,
+                        format!("sphere radius must be positive, found {radius}"),
+                    ));
+                }
+                self.expect("}")?;
+                Ok(ObjectDesc::Sphere {
+                    center,
+                    radius,
+                    material: self.material_for(at)?,
+                })
+            }
+            Some("Plane") => {
+                let at = self.pos;
+                self.pos += 1;
+                self.expect("{")?;
+                let n_at = self.pos + 1;
+                let normal = self.field_vec3("normal")?;
+                if normal.length_squared() == 0.0 {
+                    return Err(self.error_at(n_at, "plane normal must not be zero".into()));
+                }
+                let offset = self.field_float("offset")?;
+                self.expect("}")?;
+                Ok(ObjectDesc::Plane {
+                    normal,
+                    offset,
+                    material: self.material_for(at)?,
+                })
+            }
+            Some("Triangle") => {
+                let at = self.pos;
+                self.pos += 1;
+                self.expect("{")?;
+                let vertices = [
+                    self.field_vec3("vertex0")?,
+                    self.field_vec3("vertex1")?,
+                    self.field_vec3("vertex2")?,
+                ];
+                self.expect("}")?;
+                Ok(ObjectDesc::Triangle {
+                    vertices,
+                    material: self.material_for(at)?,
+                })
+            }
+            Some("TriangleMesh") => {
+                let at = self.pos;
+                self.pos += 1;
+                self.expect("{")?;
+                self.expect("obj_file")?;
+                let name_at = self.pos;
+                let name = self.next("an .obj file name")?;
+                if !name.ends_with(".obj") {
+                    return Err(self.error_at(
+                        name_at,
+                        format!("expected an .obj file name, found `{name}`"),
+                    ));
+                }
+                self.expect("}")?;
+                let material = self.material_for(at)?;
+                let mesh = self.mesh(name, name_at)?;
+                Ok(ObjectDesc::Mesh { mesh, material })
+            }
+            Some("Transform") => {
+                self.pos += 1;
+                self.expect("{")?;
+                let matrix = self.transform_ops()?;
+                if self.peek() == Some("}") {
+                    return Err(self.expected("an object inside the Transform"));
+                }
+                let child = self.object(materials).map_err(|e| {
+                    self.upgrade_object_error(e, "a transform operation or an object")
+                })?;
+                self.expect("}")?;
+                Ok(ObjectDesc::Transform {
+                    matrix,
+                    child: Box::new(child),
+                })
+            }
+            _ => Err(self
+                .expected("an object (Group, Sphere, Plane, Triangle, TriangleMesh or Transform)")),
+        }
+    }
+
+    /// Inside a Transform, an unknown word could be a misspelt op as well as a
+    /// misspelt object: say both.
+    fn upgrade_object_error(&self, e: Error, what: &str) -> Error {
+        match &e {
+            Error::Parse { message, .. } if message.starts_with("expected an object (") => {
+                self.expected(what)
+            }
+            _ => e,
+        }
+    }
+
+    fn group(&mut self, materials: usize) -> Result<ObjectDesc> {
+        self.expect("Group")?;
+        self.expect("{")?;
+        self.expect("numObjects")?;
+        let n = self.count("numObjects")?;
+        let mut children = Vec::with_capacity(n.min(1 << 16));
+        while children.len() < n {
+            match self.peek() {
+                Some("MaterialIndex") => {
+                    self.pos += 1;
+                    let at = self.pos;
+                    let i = self.int("MaterialIndex")?;
+                    if i < 0 || i as usize >= materials {
+                        return Err(self.error_at(
+                            at,
+                            format!(
+                                "MaterialIndex {i} is out of range: the scene has {materials} materials (0..{})",
+                                materials as i64 - 1
+                            ),
+                        ));
+                    }
+                    self.current_material = Some(i as usize);
+                }
+                Some("}") => {
+                    return Err(self.error_at(
+                        self.pos,
+                        format!(
+                            "numObjects is {n} but the group holds only {} objects",
+                            children.len()
+                        ),
+                    ));
+                }
+                _ => children.push(self.object(materials)?),
+            }
+        }
+        // A trailing MaterialIndex is legal: it affects what follows.
+        while self.peek() == Some("MaterialIndex") {
+            self.pos += 1;
+            let at = self.pos;
+            let i = self.int("MaterialIndex")?;
+            if i < 0 || i as usize >= materials {
+                return Err(self.error_at(at, format!("MaterialIndex {i} is out of range")));
+            }
+            self.current_material = Some(i as usize);
+        }
+        if self.peek() != Some("}") {
+            return Err(self.expected(&format!("`}}` after {n} objects (numObjects)")));
+        }
+        self.expect("}")?;
+        Ok(ObjectDesc::Group(children))
+    }
+
+    fn material_for(&self, at: usize) -> Result<usize> {
+        self.current_material.ok_or_else(|| {
+            let what = self.tokens[at].text;
+            self.error_at(
+                at,
+                format!("{what} has no material: no MaterialIndex was given before it"),
+            )
+        })
+    }
+
+    fn mesh(&mut self, name: &str, at: usize) -> Result<Arc<Mesh>> {
+        if let Some(m) = self.meshes.get(name) {
+            return Ok(m.clone());
+        }
+        if let Some((_, text)) = self.embedded.iter().find(|(n, _)| *n == name) {
+            let mesh = Arc::new(obj::parse_obj(text, Path::new(name))?);
+            self.meshes.insert(name.to_string(), mesh.clone());
+            return Ok(mesh);
+        }
+        let beside = self.scene_dir.join(name);
+        let cwd = std::env::current_dir().unwrap_or_default().join(name);
+        let path = if beside.is_file() {
+            beside
+        } else if cwd.is_file() {
+            PathBuf::from(name)
+        } else {
+            return Err(self.error_at(
+                at,
+                format!(
+                    "cannot find obj file `{name}`: looked in {} (beside the scene) and {} (working directory)",
+                    beside.display(),
+                    cwd.display()
+                ),
+            ));
+        };
+        let mesh = Arc::new(obj::read_obj_file(&path)?);
+        self.meshes.insert(name.to_string(), mesh.clone());
+        Ok(mesh)
+    }
+}

@@ -1,0 +1,150 @@
+//! The flattened scene: every primitive in world space, grouped by shape so
+//! each intersection loop runs over one tightly packed array.
+//!
+//! A [`PrimRef`] names one primitive by shape and index in 32 bits, which is
+//! what acceleration structures store in their cells and leaves.
+
+use crate::geometry::{Aabb, Ellipsoid, Plane, Ray, Sphere, Triangle};
+use crate::stats::RayStats;
+use glam::Vec3;
+
+/// Shape kind in the top two bits, index in the low 30.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub struct PrimRef(pub u32);
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Shape {
+    Triangle,
+    Sphere,
+    Ellipsoid,
+    Plane,
+}
+
+impl PrimRef {
+    const INDEX_BITS: u32 = 30;
+    pub const MAX_INDEX: u32 = (1 << Self::INDEX_BITS) - 1;
+
+    pub fn new(shape: Shape, index: usize) -> Self {
+        debug_assert!(index as u64 <= Self::MAX_INDEX as u64);
+        let tag = match shape {
+            Shape::Triangle => 0,
+            Shape::Sphere => 1,
+            Shape::Ellipsoid => 2,
+            Shape::Plane => 3,
+        };
+        PrimRef((tag << Self::INDEX_BITS) | index as u32)
+    }
+
+    #[inline]
+    pub fn shape(self) -> Shape {
+        match self.0 >> Self::INDEX_BITS {
+            0 => Shape::Triangle,
+            1 => Shape::Sphere,
+            2 => Shape::Ellipsoid,
+            _ => Shape::Plane,
+        }
+    }
+
+    #[inline]
+    pub fn index(self) -> usize {
+        (self.0 & Self::MAX_INDEX) as usize
+    }
+}
+
+/// The closest hit of a ray: its parameter and which primitive.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Hit {
+    pub t: f32,
+    pub prim: PrimRef,
+}
+
+/// All primitives of a scene in world space, with their materials.
+#[derive(Clone, Debug, Default)]
+pub struct World {
+    pub triangles: Vec<Triangle>,
+    pub triangle_materials: Vec<u32>,
+    pub spheres: Vec<Sphere>,
+    pub sphere_materials: Vec<u32>,
+    pub ellipsoids: Vec<Ellipsoid>,
+    pub ellipsoid_materials: Vec<u32>,
+    /// Unbounded: never stored in a grid cell, tested for every ray.
+    pub planes: Vec<Plane>,
+    pub plane_materials: Vec<u32>,
+}
+
+impl World {
+    pub fn primitive_count(&self) -> usize {
+        self.triangles.len() + self.spheres.len() + self.ellipsoids.len() + self.planes.len()
+    }
+
+    /// Every bounded primitive, in a fixed order (triangles, spheres,
+    /// ellipsoids): the order brute force tests them in.
+    pub fn bounded_prims(&self) -> impl Iterator<Item = PrimRef> + '_ {
+        (0..self.triangles.len())
+            .map(|i| PrimRef::new(Shape::Triangle, i))
+            .chain((0..self.spheres.len()).map(|i| PrimRef::new(Shape::Sphere, i)))
+            .chain((0..self.ellipsoids.len()).map(|i| PrimRef::new(Shape::Ellipsoid, i)))
+    }
+
+    pub fn plane_prims(&self) -> impl Iterator<Item = PrimRef> + '_ {
+        (0..self.planes.len()).map(|i| PrimRef::new(Shape::Plane, i))
+    }
+
+    /// World box of a bounded primitive (planes give the empty box).
+    pub fn bounds_of(&self, p: PrimRef) -> Aabb {
+        match p.shape() {
+            Shape::Triangle => self.triangles[p.index()].bounds(),
+            Shape::Sphere => self.spheres[p.index()].bounds(),
+            Shape::Ellipsoid => self.ellipsoids[p.index()].bounds,
+            Shape::Plane => Aabb::EMPTY,
+        }
+    }
+
+    /// Box of everything bounded: the course's "scene bounds" (planes are
+    /// left out, as the course's group box leaves them out).
+    pub fn bounds(&self) -> Aabb {
+        self.bounded_prims()
+            .fold(Aabb::EMPTY, |b, p| b.union(self.bounds_of(p)))
+    }
+
+    /// One ray/primitive test, counted in `stats` whether or not it hits.
+    #[inline]
+    pub fn intersect_prim(
+        &self,
+        p: PrimRef,
+        ray: &Ray,
+        tmin: f32,
+        tmax: f32,
+        stats: &mut RayStats,
+    ) -> Option<f32> {
+        stats.intersections += 1;
+        match p.shape() {
+            Shape::Triangle => self.triangles[p.index()].intersect(ray, tmin, tmax),
+            Shape::Sphere => self.spheres[p.index()].intersect(ray, tmin, tmax),
+            Shape::Ellipsoid => self.ellipsoids[p.index()].intersect(ray, tmin, tmax),
+            Shape::Plane => self.planes[p.index()].intersect(ray, tmin, tmax),
+        }
+    }
+
+    /// Unit geometric normal at the hit, oriented as the primitive defines it
+    /// (sphere outward, triangle by its winding, plane as written).
+    pub fn normal_at(&self, hit: &Hit, ray: &Ray) -> Vec3 {
+        let i = hit.prim.index();
+        match hit.prim.shape() {
+            Shape::Triangle => self.triangles[i].normal,
+            Shape::Sphere => self.spheres[i].normal_at(ray.at(hit.t)),
+            Shape::Ellipsoid => self.ellipsoids[i].normal_at(ray, hit.t),
+            Shape::Plane => self.planes[i].normal,
+        }
+    }
+
+    pub fn material_of(&self, p: PrimRef) -> usize {
+        let i = p.index();
+        (match p.shape() {
+            Shape::Triangle => self.triangle_materials[i],
+            Shape::Sphere => self.sphere_materials[i],
+            Shape::Ellipsoid => self.ellipsoid_materials[i],
+            Shape::Plane => self.plane_materials[i],
+        }) as usize
+    }
+}
