@@ -5,8 +5,10 @@
 //! at all ([`Accelerator::occluded`], for shadow rays). Every implementation
 //! must return exactly what brute force returns; the tests hold them to it.
 
+pub mod grid;
 mod linear;
 
+pub use grid::Grid;
 pub use linear::Linear;
 
 use crate::geometry::Ray;

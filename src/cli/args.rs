@@ -113,6 +113,7 @@ pub struct RenderArgs {
     pub grid: Option<GridSpec>,
     pub visualize_grid: bool,
     pub visualize_grid_count: bool,
+    pub mailbox: bool,
     pub threads: Option<usize>,
     pub quiet: bool,
     /// Preview-only flags that were given, reported once as not used.
@@ -134,6 +135,7 @@ impl Default for RenderArgs {
             grid: None,
             visualize_grid: false,
             visualize_grid_count: false,
+            mailbox: true,
             threads: None,
             quiet: false,
             ignored: Vec::new(),
@@ -286,6 +288,7 @@ pub fn parse_render_args(words: &[String]) -> Result<RenderArgs> {
             }
             "visualize_grid" => a.visualize_grid = true,
             "visualize_grid_count" => a.visualize_grid_count = true,
+            "no_mailbox" => a.mailbox = false,
             "stats" => {}
             "threads" | "j" => {
                 a.threads = Some(w.uint("threads", "a thread count", 1, 1024)? as usize)

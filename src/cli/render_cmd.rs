@@ -2,9 +2,11 @@
 //! trace, write, report.
 
 use super::args::{GridSpec, RenderArgs, parse_render_args};
-use crate::accel::{Accelerator, Linear};
+use crate::accel::grid::auto_resolution;
+use crate::accel::{Accelerator, Grid, Linear};
 use crate::error::{Error, Result};
 use crate::image::{check_output_path, write_image};
+use crate::render::visualize::{GridLook, render_grid};
 use crate::render::{Progress, ProgressMode, Scene, ShadingOptions, Tracer, render};
 use crate::scene::{parse_scene_file, parse_scene_with_meshes};
 use crate::stats::{RenderSummary, format_block};
@@ -113,8 +115,20 @@ pub fn run_demo(words: &[String]) -> Result<()> {
     Ok(())
 }
 
-fn build_accel(_spec: Option<GridSpec>, _scene: &Scene) -> Result<Box<dyn Accelerator>> {
-    Ok(Box::new(Linear))
+/// Without `-grid` the renderer casts by brute force (the course's
+/// `RayCast`), so the statistics keep the course's meaning.
+fn build_grid(spec: Option<GridSpec>, scene: &Scene, mailbox: bool) -> Result<Option<Grid>> {
+    let cells = match spec {
+        None => return Ok(None),
+        Some(GridSpec::Auto) => auto_resolution(&scene.world),
+        Some(GridSpec::Cells(c)) => c,
+    };
+    let grid = Grid::build(&scene.world, cells)?;
+    Ok(Some(if mailbox {
+        grid
+    } else {
+        grid.without_mailbox()
+    }))
 }
 
 pub fn run_render(job: &RenderJob) -> Result<()> {
@@ -141,10 +155,14 @@ pub fn run_render(job: &RenderJob) -> Result<()> {
 
     let (width, height) = a.size;
     let start = Instant::now();
-    let accel = build_accel(a.grid, &scene)?;
+    let grid = build_grid(a.grid, &scene, a.mailbox)?;
+    let accel: &dyn Accelerator = match &grid {
+        Some(g) => g,
+        None => &Linear,
+    };
     let tracer = Tracer {
         world: &scene.world,
-        accel: accel.as_ref(),
+        accel,
         materials: &scene.materials,
         lights: &scene.lights,
         ambient: scene.ambient,
@@ -158,7 +176,24 @@ pub fn run_render(job: &RenderJob) -> Result<()> {
     };
     let tiles = (width.div_ceil(crate::render::TILE) * height.div_ceil(crate::render::TILE)) as u64;
     let progress = Progress::new(mode, tiles);
-    let (frame, stats) = pool.install(|| render(&scene, &tracer, width, height, &progress));
+    let visualize = if a.visualize_grid_count {
+        Some(GridLook::Count)
+    } else if a.visualize_grid {
+        Some(GridLook::Opaque)
+    } else {
+        None
+    };
+    let (frame, stats) = match (visualize, &grid) {
+        (Some(look), Some(g)) => {
+            pool.install(|| render_grid(&scene, g, look, width, height, &progress))
+        }
+        (Some(_), None) => {
+            return Err(Error::Usage(
+                "-visualize_grid needs a grid: add -grid nx ny nz (or -grid auto)".into(),
+            ));
+        }
+        (None, _) => pool.install(|| render(&scene, &tracer, width, height, &progress)),
+    };
     let elapsed = start.elapsed();
 
     if let Some(out) = &a.output {

@@ -9,6 +9,7 @@
 //! approach, so depth images and statistics keep their meaning.
 
 mod aabb;
+pub mod overlap;
 mod ray;
 mod shapes;
 

@@ -11,6 +11,7 @@ pub mod material;
 pub mod noise;
 pub mod progress;
 pub mod shade;
+pub mod visualize;
 
 pub use camera::Camera;
 pub use material::Materials;

@@ -1,0 +1,368 @@
+//! The uniform grid (the course's `Grid`, extended): primitives inserted into
+//! every cell they overlap, rays marched through the cells with 3DDDA.
+//!
+//! Closest hit: test the primitives of each visited cell, keeping the nearest
+//! hit found so far; stop at the end of the first cell whose exit lies beyond
+//! that hit. This is the course's "accept a hit only inside the current
+//! cell" rule, stated so that a primitive spanning several cells never needs
+//! testing twice: every primitive that could be hit before the current cell's
+//! exit overlaps a cell already visited, so it has been tested.
+//!
+//! Insertion is conservative (cell boxes grown by a hair) so that rounding
+//! never drops a primitive from a cell its surface touches: the grid returns
+//! exactly the hit brute force returns.
+
+mod walk;
+
+pub use walk::{CellStep, GridGeometry, GridWalk};
+
+use super::Accelerator;
+use crate::error::{Error, Result};
+use crate::geometry::overlap::{sphere_box_overlap, triangle_box_overlap};
+use crate::geometry::{Aabb, Ray};
+use crate::stats::RayStats;
+use crate::world::{Hit, PrimRef, Shape, World};
+use glam::Vec3;
+use std::cell::RefCell;
+use std::sync::atomic::{AtomicU64, Ordering};
+
+/// Most cells a grid may have: the cell table alone then takes 256 MiB.
+pub const MAX_CELLS: u64 = 64 << 20;
+/// Largest resolution `-grid auto` picks along one axis.
+const AUTO_MAX_AXIS: u32 = 512;
+/// Cells per primitive `-grid auto` aims for.
+pub const AUTO_CELLS_PER_PRIM: f32 = 4.0;
+
+#[derive(Clone, Debug)]
+pub struct Grid {
+    geometry: GridGeometry,
+    /// Cell `c` holds `prims[cell_start[c]..cell_start[c + 1]]`.
+    cell_start: Vec<u32>,
+    prims: Vec<PrimRef>,
+    /// Unbounded primitives, tested for every ray.
+    planes: Vec<PrimRef>,
+    /// Offsets turning a PrimRef into a dense index, for the mailbox.
+    dense_offset: [u32; 3],
+    dense_len: usize,
+    mailbox: bool,
+    /// Distinguishes grids in the per-thread mailboxes.
+    id: u64,
+}
+
+static NEXT_GRID_ID: AtomicU64 = AtomicU64::new(1);
+
+/// Per-thread mailbox: the stamp of the last ray that tested each primitive.
+/// Each thread owns its own, so there is no shared mutable state per
+/// primitive and results cannot depend on scheduling.
+#[derive(Default)]
+struct Mailbox {
+    owner: u64,
+    stamps: Vec<u32>,
+    ray: u32,
+}
+
+impl Mailbox {
+    fn begin(&mut self, owner: u64, len: usize) {
+        if self.owner != owner || self.stamps.len() != len {
+            self.owner = owner;
+            self.stamps.clear();
+            self.stamps.resize(len, 0);
+            self.ray = 0;
+        }
+        self.ray = self.ray.wrapping_add(1);
+        if self.ray == 0 {
+            self.stamps.fill(0);
+            self.ray = 1;
+        }
+    }
+
+    /// True the first time this ray meets primitive `i`.
+    #[inline]
+    fn first_visit(&mut self, i: usize) -> bool {
+        let s = &mut self.stamps[i];
+        if *s == self.ray {
+            false
+        } else {
+            *s = self.ray;
+            true
+        }
+    }
+}
+
+thread_local! {
+    static MAILBOX: RefCell<Mailbox> = RefCell::new(Mailbox::default());
+}
+
+/// The box a grid over `world` spans: the bounded primitives' box, padded so
+/// that primitives lying on its faces are inside and a flat scene still has
+/// cells of non-zero thickness.
+pub fn grid_bounds(world: &World) -> Aabb {
+    let b = world.bounds();
+    if b.is_empty() {
+        return Aabb::new(Vec3::splat(-1.0), Vec3::splat(1.0));
+    }
+    let ext = b.extent();
+    let scale = ext
+        .max_element()
+        .max(b.min.abs().max_element())
+        .max(b.max.abs().max_element())
+        .max(1e-3);
+    let pad = Vec3::splat(1e-4 * ext.max_element().max(1e-2 * scale)) + ext * 1e-4;
+    b.padded(pad)
+}
+
+/// The resolution `-grid auto` chooses: about [`AUTO_CELLS_PER_PRIM`] cells
+/// per bounded primitive, with cubic cells shaped by the scene's box.
+pub fn auto_resolution(world: &World) -> [u32; 3] {
+    let n = world.bounded_prims().count().max(1) as f32;
+    let ext = grid_bounds(world).extent();
+    let volume = ext.x * ext.y * ext.z;
+    let side = (volume / (AUTO_CELLS_PER_PRIM * n)).cbrt();
+    let pick = |e: f32| ((e / side).round() as u32).clamp(1, AUTO_MAX_AXIS);
+    [pick(ext.x), pick(ext.y), pick(ext.z)]
+}
+
+fn check_resolution(cells: [u32; 3]) -> Result<()> {
+    if cells.contains(&0) {
+        return Err(Error::Usage(format!(
+            "grid size {}x{}x{} has a zero axis: every axis needs at least 1 cell",
+            cells[0], cells[1], cells[2]
+        )));
+    }
+    let total = cells.iter().map(|&c| c as u64).product::<u64>();
+    if total > MAX_CELLS {
+        return Err(Error::Usage(format!(
+            "grid size {}x{}x{} is {total} cells; at most {MAX_CELLS} are allowed (the cell table would not fit \
+             comfortably in memory)",
+            cells[0], cells[1], cells[2]
+        )));
+    }
+    Ok(())
+}
+
+impl Grid {
+    /// Builds a grid of `cells` over the scene, inserting each bounded
+    /// primitive into the cells it overlaps: triangles by an exact
+    /// triangle/box test, spheres by sphere/box distance, ellipsoids by their
+    /// box. Planes stay outside the cells.
+    pub fn build(world: &World, cells: [u32; 3]) -> Result<Grid> {
+        check_resolution(cells)?;
+        let geometry = GridGeometry::new(grid_bounds(world), cells);
+        let count = geometry.cell_count();
+        // A hair of slack so rounding never drops a touching primitive.
+        let slack = geometry.cell_size * 1e-4;
+        let mut pairs: Vec<(u32, PrimRef)> = Vec::new();
+        for p in world.bounded_prims() {
+            let b = world.bounds_of(p).padded(slack);
+            let lo = geometry.cell_of(b.min);
+            let hi = geometry.cell_of(b.max);
+            let single = lo == hi;
+            for k in lo[2]..=hi[2] {
+                for j in lo[1]..=hi[1] {
+                    for i in lo[0]..=hi[0] {
+                        let c = [i, j, k];
+                        if single || overlaps(world, p, &geometry.cell_bounds(c).padded(slack)) {
+                            pairs.push((geometry.linear(c) as u32, p));
+                        }
+                    }
+                }
+            }
+        }
+        // Counting sort by cell; within a cell primitives keep world order.
+        let mut cell_start = vec![0u32; count + 1];
+        for &(c, _) in &pairs {
+            cell_start[c as usize + 1] += 1;
+        }
+        for c in 0..count {
+            cell_start[c + 1] += cell_start[c];
+        }
+        let mut fill = cell_start.clone();
+        let mut prims = vec![PrimRef(0); pairs.len()];
+        for (c, p) in pairs {
+            let slot = &mut fill[c as usize];
+            prims[*slot as usize] = p;
+            *slot += 1;
+        }
+        let t = world.triangles.len() as u32;
+        let s = world.spheres.len() as u32;
+        Ok(Grid {
+            geometry,
+            cell_start,
+            prims,
+            planes: world.plane_prims().collect(),
+            dense_offset: [0, t, t + s],
+            dense_len: (t + s) as usize + world.ellipsoids.len(),
+            mailbox: true,
+            id: NEXT_GRID_ID.fetch_add(1, Ordering::Relaxed),
+        })
+    }
+
+    /// Turns mailboxing off (every cell retests its primitives), to measure
+    /// what it saves.
+    pub fn without_mailbox(mut self) -> Self {
+        self.mailbox = false;
+        self
+    }
+
+    pub fn geometry(&self) -> &GridGeometry {
+        &self.geometry
+    }
+
+    #[inline]
+    pub fn cell_prims(&self, c: [u32; 3]) -> &[PrimRef] {
+        let i = self.geometry.linear(c);
+        &self.prims[self.cell_start[i] as usize..self.cell_start[i + 1] as usize]
+    }
+
+    /// Stored references over all cells (a primitive counts once per cell).
+    pub fn reference_count(&self) -> usize {
+        self.prims.len()
+    }
+
+    pub fn max_cell_count(&self) -> usize {
+        self.cell_start
+            .windows(2)
+            .map(|w| (w[1] - w[0]) as usize)
+            .max()
+            .unwrap_or(0)
+    }
+
+    #[inline]
+    fn dense(&self, p: PrimRef) -> usize {
+        let base = match p.shape() {
+            Shape::Triangle => self.dense_offset[0],
+            Shape::Sphere => self.dense_offset[1],
+            _ => self.dense_offset[2],
+        };
+        base as usize + p.index()
+    }
+
+    /// Runs `f` with this thread's mailbox prepared for a new ray, or with
+    /// none if mailboxing is off.
+    #[inline]
+    fn with_mailbox<R>(&self, f: impl FnOnce(Option<&mut Mailbox>) -> R) -> R {
+        if !self.mailbox {
+            return f(None);
+        }
+        MAILBOX.with(|m| match m.try_borrow_mut() {
+            Ok(mut mb) => {
+                mb.begin(self.id, self.dense_len);
+                f(Some(&mut mb))
+            }
+            Err(_) => f(None),
+        })
+    }
+}
+
+fn overlaps(world: &World, p: PrimRef, cell: &Aabb) -> bool {
+    match p.shape() {
+        Shape::Triangle => triangle_box_overlap(world.triangles[p.index()].vertices(), cell),
+        Shape::Sphere => {
+            let s = &world.spheres[p.index()];
+            sphere_box_overlap(s.center, s.radius, cell)
+        }
+        // Box against box: the candidate range already is the overlap.
+        Shape::Ellipsoid | Shape::Plane => true,
+    }
+}
+
+impl Accelerator for Grid {
+    fn intersect(
+        &self,
+        world: &World,
+        ray: &Ray,
+        tmin: f32,
+        tmax: f32,
+        stats: &mut RayStats,
+    ) -> Option<Hit> {
+        let mut best: Option<Hit> = None;
+        let mut t_best = tmax;
+        for &p in &self.planes {
+            if let Some(t) = world.intersect_prim(p, ray, tmin, t_best, stats) {
+                t_best = t;
+                best = Some(Hit { t, prim: p });
+            }
+        }
+        self.with_mailbox(|mut mailbox| {
+            for step in self.geometry.walk(ray, tmin, t_best) {
+                stats.cells_traversed += 1;
+                for &p in self.cell_prims(step.cell) {
+                    if let Some(mb) = mailbox.as_deref_mut()
+                        && !mb.first_visit(self.dense(p))
+                    {
+                        continue;
+                    }
+                    if let Some(t) = world.intersect_prim(p, ray, tmin, t_best, stats) {
+                        t_best = t;
+                        best = Some(Hit { t, prim: p });
+                    }
+                }
+                if t_best <= step.t_exit {
+                    break;
+                }
+            }
+        });
+        best
+    }
+
+    fn occluded(
+        &self,
+        world: &World,
+        ray: &Ray,
+        tmin: f32,
+        tmax: f32,
+        stats: &mut RayStats,
+    ) -> bool {
+        for &p in &self.planes {
+            if world.intersect_prim(p, ray, tmin, tmax, stats).is_some() {
+                return true;
+            }
+        }
+        self.with_mailbox(|mut mailbox| {
+            for step in self.geometry.walk(ray, tmin, tmax) {
+                stats.cells_traversed += 1;
+                for &p in self.cell_prims(step.cell) {
+                    if let Some(mb) = mailbox.as_deref_mut()
+                        && !mb.first_visit(self.dense(p))
+                    {
+                        continue;
+                    }
+                    if world.intersect_prim(p, ray, tmin, tmax, stats).is_some() {
+                        return true;
+                    }
+                }
+            }
+            false
+        })
+    }
+
+    fn grid_cells(&self) -> [u32; 3] {
+        self.geometry.cells
+    }
+}
+
+/// The grid as a modelling primitive: one opaque/transparent flag per cell.
+/// Spheres are rasterised by cell centres (a cell is opaque if its centre is
+/// inside the sphere), other primitives mark the cells they overlap.
+pub fn rasterize_occupancy(world: &World, cells: [u32; 3]) -> Result<(GridGeometry, Vec<bool>)> {
+    check_resolution(cells)?;
+    let grid = Grid::build(world, cells)?;
+    let g = *grid.geometry();
+    let mut opaque = vec![false; g.cell_count()];
+    for k in 0..cells[2] {
+        for j in 0..cells[1] {
+            for i in 0..cells[0] {
+                let c = [i, j, k];
+                let center = g.center_of(c);
+                opaque[g.linear(c)] = grid.cell_prims(c).iter().any(|&p| match p.shape() {
+                    Shape::Sphere => {
+                        let s = &world.spheres[p.index()];
+                        (center - s.center).length_squared() <= s.radius * s.radius
+                    }
+                    _ => true,
+                });
+            }
+        }
+    }
+    Ok((g, opaque))
+}

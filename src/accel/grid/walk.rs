@@ -1,0 +1,223 @@
+//! 3DDDA (Amanatides & Woo): the cells a ray segment passes through, in
+//! order, with the parameter interval spent in each.
+//!
+//! This one iterator serves the fast ray cast, the grid visualisation and the
+//! `march` command, so what the user sees printed is what the tracer does.
+//!
+//! Ties: when the ray leaves a cell through an edge or a corner (two or three
+//! axes cross at the same `t`), the walk steps one axis at a time, x before y
+//! before z, visiting the cells in between with an empty interval. That keeps
+//! every step a move to a face neighbour and never skips a cell the ray
+//! touches.
+
+use crate::geometry::{Aabb, Ray};
+use glam::Vec3;
+
+/// The box a grid covers and how it is divided.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct GridGeometry {
+    pub bounds: Aabb,
+    pub cells: [u32; 3],
+    pub cell_size: Vec3,
+}
+
+impl GridGeometry {
+    pub fn new(bounds: Aabb, cells: [u32; 3]) -> Self {
+        let n = Vec3::new(cells[0] as f32, cells[1] as f32, cells[2] as f32);
+        GridGeometry {
+            bounds,
+            cells,
+            cell_size: bounds.extent() / n,
+        }
+    }
+
+    pub fn cell_count(&self) -> usize {
+        self.cells.iter().map(|&n| n as usize).product()
+    }
+
+    /// Linear index of cell (i, j, k): x fastest.
+    #[inline]
+    pub fn linear(&self, c: [u32; 3]) -> usize {
+        (c[0] as usize)
+            + self.cells[0] as usize * (c[1] as usize + self.cells[1] as usize * c[2] as usize)
+    }
+
+    pub fn cell_bounds(&self, c: [u32; 3]) -> Aabb {
+        let lo =
+            self.bounds.min + Vec3::new(c[0] as f32, c[1] as f32, c[2] as f32) * self.cell_size;
+        let hi = self.bounds.min
+            + Vec3::new((c[0] + 1) as f32, (c[1] + 1) as f32, (c[2] + 1) as f32) * self.cell_size;
+        // The last cell ends exactly on the box, whatever the rounding.
+        let hi = Vec3::select(
+            glam::BVec3::new(
+                c[0] + 1 == self.cells[0],
+                c[1] + 1 == self.cells[1],
+                c[2] + 1 == self.cells[2],
+            ),
+            self.bounds.max,
+            hi,
+        );
+        Aabb::new(lo, hi)
+    }
+
+    /// The cell holding point `p`, clamped into the grid.
+    pub fn cell_of(&self, p: Vec3) -> [u32; 3] {
+        let rel = (p - self.bounds.min) / self.cell_size;
+        let mut c = [0u32; 3];
+        for a in 0..3 {
+            let v = rel[a].floor();
+            c[a] = if v.is_nan() || v < 0.0 {
+                0
+            } else {
+                (v as u32).min(self.cells[a] - 1)
+            };
+        }
+        c
+    }
+
+    pub fn center_of(&self, c: [u32; 3]) -> Vec3 {
+        self.cell_bounds(c).center()
+    }
+
+    pub fn walk(&self, ray: &Ray, tmin: f32, tmax: f32) -> GridWalk {
+        GridWalk::new(self, ray, tmin, tmax)
+    }
+}
+
+/// One cell of a walk.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CellStep {
+    pub cell: [u32; 3],
+    pub t_enter: f32,
+    pub t_exit: f32,
+    /// Outward normal of the face crossed to enter this cell, pointing back
+    /// at the ray (zero if the segment starts inside the cell).
+    pub entered_normal: Vec3,
+}
+
+/// Marching state: current cell, the `t` of the next boundary on each axis,
+/// the `t` between boundaries, and the step direction.
+#[derive(Clone, Debug)]
+pub struct GridWalk {
+    cell: [i64; 3],
+    cells: [i64; 3],
+    step: [i64; 3],
+    t_next: [f32; 3],
+    t_delta: [f32; 3],
+    t: f32,
+    t_end: f32,
+    normal: Vec3,
+    done: bool,
+}
+
+fn axis_normal(axis: usize, sign: f32) -> Vec3 {
+    let mut n = Vec3::ZERO;
+    n[axis] = sign;
+    n
+}
+
+impl GridWalk {
+    pub fn new(g: &GridGeometry, ray: &Ray, tmin: f32, tmax: f32) -> Self {
+        let mut walk = GridWalk {
+            cell: [0; 3],
+            cells: g.cells.map(|n| n as i64),
+            step: [0; 3],
+            t_next: [f32::INFINITY; 3],
+            t_delta: [f32::INFINITY; 3],
+            t: 0.0,
+            t_end: 0.0,
+            normal: Vec3::ZERO,
+            done: true,
+        };
+        let Some((t0, t1)) = g.bounds.clip(ray, tmin, tmax) else {
+            return walk;
+        };
+        if !(t0 <= t1) || t0.is_infinite() {
+            return walk;
+        }
+        // Which face was crossed to enter: the axis whose slab entry is t0.
+        let mut entry_axis = None;
+        let mut best = tmin;
+        for a in 0..3 {
+            let d = ray.direction[a];
+            if d != 0.0 {
+                let face = if d > 0.0 {
+                    g.bounds.min[a]
+                } else {
+                    g.bounds.max[a]
+                };
+                let t = (face - ray.origin[a]) / d;
+                if t > best && t <= t0 {
+                    best = t;
+                    entry_axis = Some(a);
+                }
+            }
+        }
+        walk.normal = match entry_axis {
+            Some(a) if best == t0 => axis_normal(a, -ray.direction[a].signum()),
+            _ => Vec3::ZERO,
+        };
+        let start = g.cell_of(ray.at(t0));
+        for a in 0..3 {
+            let d = ray.direction[a];
+            walk.cell[a] = start[a] as i64;
+            if d > 0.0 {
+                walk.step[a] = 1;
+                let boundary = g.bounds.min[a] + (start[a] + 1) as f32 * g.cell_size[a];
+                walk.t_next[a] = (boundary - ray.origin[a]) / d;
+                walk.t_delta[a] = g.cell_size[a] / d;
+            } else if d < 0.0 {
+                walk.step[a] = -1;
+                let boundary = g.bounds.min[a] + start[a] as f32 * g.cell_size[a];
+                walk.t_next[a] = (boundary - ray.origin[a]) / d;
+                walk.t_delta[a] = -g.cell_size[a] / d;
+            }
+        }
+        walk.t = t0;
+        walk.t_end = t1;
+        walk.done = false;
+        walk
+    }
+}
+
+impl Iterator for GridWalk {
+    type Item = CellStep;
+
+    #[inline]
+    fn next(&mut self) -> Option<CellStep> {
+        if self.done {
+            return None;
+        }
+        // Nearest boundary; ties go to the lowest axis.
+        let mut axis = 0;
+        if self.t_next[1] < self.t_next[axis] {
+            axis = 1;
+        }
+        if self.t_next[2] < self.t_next[axis] {
+            axis = 2;
+        }
+        let crossing = self.t_next[axis];
+        let item = CellStep {
+            cell: [
+                self.cell[0] as u32,
+                self.cell[1] as u32,
+                self.cell[2] as u32,
+            ],
+            t_enter: self.t,
+            t_exit: crossing.min(self.t_end).max(self.t),
+            entered_normal: self.normal,
+        };
+        if crossing >= self.t_end {
+            self.done = true;
+        } else {
+            self.cell[axis] += self.step[axis];
+            if self.cell[axis] < 0 || self.cell[axis] >= self.cells[axis] {
+                self.done = true;
+            }
+            self.t = self.t.max(crossing);
+            self.t_next[axis] += self.t_delta[axis];
+            self.normal = axis_normal(axis, -(self.step[axis] as f32));
+        }
+        Some(item)
+    }
+}
