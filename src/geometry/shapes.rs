@@ -104,11 +104,11 @@ impl Ellipsoid {
 
     #[inline]
     pub fn intersect(&self, ray: &Ray, tmin: f32, tmax: f32) -> Option<f32> {
-        let local = self.to_object(ray);
+        let local = self.ray_in_object_space(ray);
         self.sphere.intersect(&local, tmin, tmax)
     }
 
-    fn to_object(&self, ray: &Ray) -> Ray {
+    fn ray_in_object_space(&self, ray: &Ray) -> Ray {
         Ray::new(
             self.object_from_world.transform_point3(ray.origin),
             self.object_from_world.transform_vector3(ray.direction),
@@ -116,7 +116,7 @@ impl Ellipsoid {
     }
 
     pub fn normal_at(&self, ray: &Ray, t: f32) -> Vec3 {
-        let local = self.to_object(ray);
+        let local = self.ray_in_object_space(ray);
         let n_obj = local.at(t) - self.sphere.center;
         (self.world_normal_from_object * n_obj).normalize_or_zero()
     }

@@ -107,6 +107,7 @@ mod tests {
     use super::*;
 
     #[test]
+    #[allow(clippy::approx_constant)] // 3.14 is the reference input, not pi
     fn matches_the_reference_value() {
         assert!((noise(3.14, 42.0, 7.0) - 0.136919958784).abs() < 1e-9);
     }

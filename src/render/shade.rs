@@ -223,9 +223,7 @@ mod tests {
         let p = Vec3::ZERO;
         assert!(offset_origin(p, Vec3::Y, Vec3::new(0.0, 1.0, 1.0)).y > 0.0);
         assert!(offset_origin(p, Vec3::Y, Vec3::new(0.0, -1.0, 1.0)).y < 0.0);
-        assert_eq!(
-            reflect(Vec3::new(1.0, -1.0, 0.0).normalize(), Vec3::NEG_Y),
-            Vec3::new(1.0, 1.0, 0.0).normalize()
-        );
+        let r = reflect(Vec3::new(1.0, -1.0, 0.0).normalize(), Vec3::NEG_Y);
+        assert!((r - Vec3::new(1.0, 1.0, 0.0).normalize()).length() < 1e-6);
     }
 }

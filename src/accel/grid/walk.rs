@@ -132,7 +132,10 @@ impl GridWalk {
         let Some((t0, t1)) = g.bounds.clip(ray, tmin, tmax) else {
             return walk;
         };
-        if !(t0 <= t1) || t0.is_infinite() {
+        if t0.partial_cmp(&t1) == Some(std::cmp::Ordering::Greater)
+            || t0.is_nan()
+            || t0.is_infinite()
+        {
             return walk;
         }
         // Which face was crossed to enter: the axis whose slab entry is t0.
@@ -158,6 +161,7 @@ impl GridWalk {
             _ => Vec3::ZERO,
         };
         let start = g.cell_of(ray.at(t0));
+        #[allow(clippy::needless_range_loop)] // four arrays share the axis index
         for a in 0..3 {
             let d = ray.direction[a];
             walk.cell[a] = start[a] as i64;
