@@ -2,7 +2,7 @@
 //! trace, write, report.
 
 use super::args::{GridSpec, RenderArgs, parse_render_args};
-use crate::accel::grid::auto_resolution;
+use crate::accel::grid::{auto_resolution, check_resolution};
 use crate::accel::{Accelerator, Grid, Linear};
 use crate::error::{Error, Result};
 use crate::image::{check_output_path, write_image};
@@ -135,6 +135,12 @@ pub fn run_render(job: &RenderJob) -> Result<()> {
     let a = &job.args;
     for out in job.outputs() {
         check_output_path(out)?;
+    }
+    if let Some(GridSpec::Cells(cells)) = a.grid {
+        check_resolution(cells)?;
+    }
+    if (a.visualize_grid || a.visualize_grid_count) && a.grid.is_none() {
+        return Err(Error::Usage("-visualize_grid needs a grid: add -grid nx ny nz (or -grid auto)".into()));
     }
     let scene = job.load_scene()?;
     if !a.quiet {

@@ -122,7 +122,7 @@ pub fn auto_resolution(world: &World) -> [u32; 3] {
     [pick(ext.x), pick(ext.y), pick(ext.z)]
 }
 
-fn check_resolution(cells: [u32; 3]) -> Result<()> {
+pub fn check_resolution(cells: [u32; 3]) -> Result<()> {
     if cells.contains(&0) {
         return Err(Error::Usage(format!(
             "grid size {}x{}x{} has a zero axis: every axis needs at least 1 cell",

@@ -1,0 +1,218 @@
+//! Bad input gets one clear message (file:line:column where it applies,
+//! what was expected, what was found), exit code 2, no panic, and no output
+//! file, partial or empty.
+
+mod common;
+
+use common::*;
+
+const CAMERA: &str = "OrthographicCamera { center 0 0 10 direction 0 0 -1 up 0 1 0 size 5 }\n";
+const MATS: &str = "Materials { numMaterials 1 PhongMaterial { diffuseColor 1 0 0 } }\n";
+
+fn good_group() -> String {
+    "Group { numObjects 1 MaterialIndex 0 Sphere { center 0 0 0 radius 1 } }\n".into()
+}
+
+/// (name, scene text or None for the default good scene, extra flags,
+/// expected stderr text). `SCENE` in the expectation stands for the scene path.
+fn cases() -> Vec<(&'static str, Option<String>, Vec<&'static str>, String)> {
+    let s = |t: &str| Some(t.to_string());
+    vec![
+        (
+            "unknown top-level keyword",
+            s(&format!("{CAMERA}Lightz {{ }}")),
+            vec![],
+            "SCENE:2:1: expected OrthographicCamera, PerspectiveCamera, Background, Lights, Materials or Group, found `Lightz`".into(),
+        ),
+        (
+            "missing camera field",
+            s("OrthographicCamera { center 0 0 10 up 0 1 0 size 5 }"),
+            vec![],
+            "SCENE:1:36: expected `direction`, found `up`".into(),
+        ),
+        (
+            "bad number",
+            s("OrthographicCamera { center 0 0 1o direction 0 0 -1 up 0 1 0 size 5 }"),
+            vec![],
+            "SCENE:1:33: expected a number for center, found `1o`".into(),
+        ),
+        (
+            "NaN",
+            s(&format!("{CAMERA}{MATS}Group {{ numObjects 1 MaterialIndex 0 Sphere {{ center 0 nan 0 radius 1 }} }}")),
+            vec![],
+            "SCENE:3:56: expected a finite number for center, found `nan`".into(),
+        ),
+        (
+            "MaterialIndex out of range",
+            s(&format!("{CAMERA}{MATS}Group {{ numObjects 1 MaterialIndex 1 Sphere {{ center 0 0 0 radius 1 }} }}")),
+            vec![],
+            "SCENE:3:36: MaterialIndex 1 is out of range: the scene has 1 materials (0..0)".into(),
+        ),
+        (
+            "no material before a primitive",
+            s(&format!("{CAMERA}{MATS}Group {{ numObjects 1 Sphere {{ center 0 0 0 radius 1 }} }}")),
+            vec![],
+            "SCENE:3:22: Sphere has no material: no MaterialIndex was given before it".into(),
+        ),
+        (
+            "forward texture reference",
+            s(&format!(
+                "{CAMERA}Materials {{ numMaterials 2 Checkerboard {{ materialIndex 0 materialIndex 1 }} \
+                 PhongMaterial {{ }} }}\n{}",
+                good_group()
+            )),
+            vec![],
+            "SCENE:2:57: materialIndex 0 must refer to an earlier material (0..-1) of the list: this texture is material 0".into(),
+        ),
+        (
+            "numObjects larger than the group",
+            s(&format!("{CAMERA}{MATS}Group {{ numObjects 2 MaterialIndex 0 Sphere {{ center 0 0 0 radius 1 }} }}")),
+            vec![],
+            "SCENE:3:71: numObjects is 2 but the group holds only 1 objects".into(),
+        ),
+        (
+            "numObjects smaller than the group",
+            s(&format!(
+                "{CAMERA}{MATS}Group {{ numObjects 1 MaterialIndex 0 Sphere {{ center 0 0 0 radius 1 }} \
+                 Sphere {{ center 1 0 0 radius 1 }} }}"
+            )),
+            vec![],
+            "SCENE:3:71: expected `}` after 1 objects (numObjects), found `Sphere`".into(),
+        ),
+        (
+            "numLights mismatch",
+            s(&format!("{CAMERA}Lights {{ numLights 2 DirectionalLight {{ direction 0 0 -1 color 1 1 1 }} }}")),
+            vec![],
+            "SCENE:2:72: numLights is 2 but only 1 lights were given".into(),
+        ),
+        (
+            "unknown Phong field",
+            s(&format!("{CAMERA}Materials {{ numMaterials 1 PhongMaterial {{ diffuse 1 0 0 }} }}")),
+            vec![],
+            "SCENE:2:44: expected a PhongMaterial field (diffuseColor, specularColor, exponent, reflectiveColor, transparentColor, indexOfRefraction) or `}`, found `diffuse`".into(),
+        ),
+        (
+            "integer written as float",
+            s(&format!("{CAMERA}Materials {{ numMaterials 1.0 PhongMaterial {{ }} }}")),
+            vec![],
+            "SCENE:2:26: expected an integer for numMaterials, found `1.0`".into(),
+        ),
+        (
+            "glued brace",
+            s("OrthographicCamera{ center 0 0 10 }"),
+            vec![],
+            "SCENE:1:1: expected OrthographicCamera, PerspectiveCamera, Background, Lights, Materials or Group, found `OrthographicCamera{`".into(),
+        ),
+        (
+            "truncated file",
+            s(&format!("{CAMERA}{MATS}Group {{ numObjects 1 MaterialIndex 0 Sphere {{ center 0 0")),
+            vec![],
+            "SCENE:3:57: expected center, found end of file".into(),
+        ),
+        (
+            "transform without object",
+            s(&format!("{CAMERA}{MATS}Group {{ numObjects 1 MaterialIndex 0 Transform {{ Scale 1 1 1 }} }}")),
+            vec![],
+            "SCENE:3:62: expected an object inside the Transform, found `}`".into(),
+        ),
+        (
+            "misspelt transform op",
+            s(&format!(
+                "{CAMERA}{MATS}Group {{ numObjects 1 MaterialIndex 0 Transform {{ Scael 1 1 1 Sphere {{ center 0 0 0 radius 1 }} }} }}"
+            )),
+            vec![],
+            "SCENE:3:50: expected a transform operation or an object, found `Scael`".into(),
+        ),
+        (
+            "negative radius",
+            s(&format!("{CAMERA}{MATS}Group {{ numObjects 1 MaterialIndex 0 Sphere {{ center 0 0 0 radius -1 }} }}")),
+            vec![],
+            "SCENE:3:67: sphere radius must be positive, found -1".into(),
+        ),
+        (
+            "missing obj file",
+            s(&format!("{CAMERA}{MATS}Group {{ numObjects 1 MaterialIndex 0 TriangleMesh {{ obj_file nothere.obj }} }}")),
+            vec![],
+            "SCENE:3:62: cannot find obj file `nothere.obj`: looked in DIR/nothere.obj (beside the scene) and DIR/nothere.obj (working directory)".into(),
+        ),
+        (
+            "obj face index out of range",
+            s(&format!("{CAMERA}{MATS}Group {{ numObjects 1 MaterialIndex 0 TriangleMesh {{ obj_file bad.obj }} }}")),
+            vec![],
+            "bad.obj:4:7: vertex index 7 is out of range: the file has 3 vertices".into(),
+        ),
+        (
+            "no camera",
+            s(&format!("{MATS}{}", good_group())),
+            vec![],
+            "the scene has no camera".into(),
+        ),
+        ("size zero", None, vec!["-size", "0", "0"], "-size: the width must be between 1 and 16384, found 0".into()),
+        ("size missing values", None, vec!["-size", "10"], "-size expects the height, found the end of the command line".into()),
+        ("unknown flag", None, vec!["-shadow"], "unknown flag `-shadow`; did you mean -shadows?".into()),
+        ("output folder missing", None, vec!["-output", "no/such/dir/o.tga"], "folder no/such/dir does not exist".into()),
+        ("unknown image format", None, vec!["-output", "o.jpg"], "unknown image format `.jpg`".into()),
+        ("grid with a zero axis", None, vec!["-grid", "4", "0", "4"], "-grid: ny must be between 1 and 4294967295, found 0".into()),
+        (
+            "grid too large",
+            None,
+            vec!["-grid", "4096", "4096", "4096"],
+            "grid size 4096x4096x4096 is 68719476736 cells; at most 67108864 are allowed".into(),
+        ),
+        ("visualize without grid", None, vec!["-visualize_grid"], "-visualize_grid needs a grid".into()),
+        ("bounces negative", None, vec!["-bounces", "-2"], "-bounces: a depth must be between 0 and 64, found -2".into()),
+        ("depth with equal range", None, vec!["-depth", "1", "1", "d.tga"], "-depth: t0 and t1 must differ".into()),
+    ]
+}
+
+#[test]
+fn bad_input_table() {
+    let cases = cases();
+    assert!(cases.len() >= 25);
+    for (name, scene, flags, expected) in cases {
+        let dir = scratch_dir("bad");
+        std::fs::write(dir.join("bad.obj"), "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 7\n").unwrap();
+        let scene_path = dir.join("scene.txt");
+        let text = scene.unwrap_or_else(|| format!("{CAMERA}{MATS}{}", good_group()));
+        std::fs::write(&scene_path, text).unwrap();
+        let mut args = vec!["-input", scene_path.to_str().unwrap()];
+        if !flags.contains(&"-output") {
+            args.extend(["-output", "out.tga"]);
+        }
+        args.extend(flags.iter().copied());
+        let out = gridtrace(&args, &dir);
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        let expected = expected
+            .replace("SCENE", scene_path.to_str().unwrap())
+            .replace("DIR", dir.to_str().unwrap());
+        assert_eq!(out.status.code(), Some(2), "{name}: exit code; stderr:\n{stderr}");
+        if std::env::var_os("SHOW_ALL").is_some() && !stderr.contains(&expected) {
+            eprintln!("{name}:\n  want {expected}\n  got  {stderr}");
+            continue;
+        }
+        assert!(stderr.contains(&expected), "{name}: expected\n  {expected}\nin stderr:\n  {stderr}");
+        assert!(!stderr.contains("panicked"), "{name}: panicked");
+        assert_eq!(stderr.lines().count(), 1, "{name}: one message, not {stderr:?}");
+        let images: Vec<_> = std::fs::read_dir(&dir)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .filter(|f| f != "scene.txt" && f != "bad.obj")
+            .collect();
+        assert!(images.is_empty(), "{name}: left {images:?} behind");
+    }
+}
+
+#[test]
+fn unreadable_input_and_wrong_extension() {
+    let dir = scratch_dir("bad-io");
+    let out = gridtrace(&["-input", "missing.txt", "-output", "o.tga"], &dir);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).starts_with("gridtrace: missing.txt: "));
+    std::fs::write(dir.join("scene.dat"), "").unwrap();
+    let out = gridtrace(&["-input", "scene.dat"], &dir);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("scene files end in .txt"));
+    let out = gridtrace(&[], &dir);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("gridtrace demo"));
+}
