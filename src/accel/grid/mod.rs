@@ -149,8 +149,12 @@ impl Grid {
         check_resolution(cells)?;
         let geometry = GridGeometry::new(grid_bounds(world), cells);
         let count = geometry.cell_count();
-        // A hair of slack so rounding never drops a touching primitive.
-        let slack = geometry.cell_size * 1e-4;
+        // A hair of slack so rounding never drops a touching primitive: a
+        // fraction of a cell, but never less than a few f32 steps at the
+        // grid's coordinates (thin cells of a flat scene are smaller than
+        // the rounding of their own bounds).
+        let magnitude = geometry.bounds.min.abs().max(geometry.bounds.max.abs());
+        let slack = (geometry.cell_size * 1e-4).max(magnitude * (8.0 * f32::EPSILON));
         let mut pairs: Vec<(u32, PrimRef)> = Vec::new();
         for p in world.bounded_prims() {
             let b = world.bounds_of(p).padded(slack);

@@ -1,0 +1,250 @@
+//! Correctness is the contract: the grid returns exactly what brute force
+//! returns, on random scenes and rays (property tests) and on every course
+//! command line (whole images, with several grid resolutions).
+
+mod common;
+
+use common::*;
+use gridtrace::accel::grid::auto_resolution;
+use gridtrace::accel::{Accelerator, Grid, Linear};
+use gridtrace::cli::RenderJob;
+use gridtrace::cli::args::{GridSpec, parse_render_args};
+use gridtrace::geometry::{Ellipsoid, Plane, Ray, Sphere, Triangle};
+use gridtrace::render::{Progress, ProgressMode, Tracer, render};
+use gridtrace::stats::RayStats;
+use gridtrace::world::World;
+use glam::{Affine3A, Vec3};
+use proptest::prelude::*;
+use std::collections::BTreeSet;
+
+// ---------------------------------------------------------------- random scenes
+
+/// Coordinates snap to a coarse lattice half the time, so that vertices,
+/// centres and ray origins land exactly on cell faces of the small grids
+/// the tests use.
+fn coord() -> impl Strategy<Value = f32> {
+    prop_oneof![(-8i32..=8).prop_map(|k| k as f32 * 0.5), -4.0f32..4.0]
+}
+
+fn point() -> impl Strategy<Value = Vec3> {
+    (coord(), coord(), coord()).prop_map(|(x, y, z)| Vec3::new(x, y, z))
+}
+
+#[derive(Clone, Debug)]
+enum Prim {
+    Sphere(Vec3, f32),
+    Triangle(Vec3, Vec3, Vec3),
+    Ellipsoid(Vec3, f32, Vec3, f32),
+    Plane(Vec3, f32),
+}
+
+fn prim(flat: bool) -> impl Strategy<Value = Prim> {
+    let flatten = move |p: Vec3| if flat { Vec3::new(p.x, p.y, 0.5) } else { p };
+    prop_oneof![
+        3 => (point(), 0.05f32..2.0).prop_map(move |(c, r)| Prim::Sphere(flatten(c), r)),
+        6 => (point(), point(), point()).prop_map(move |(a, b, c)| Prim::Triangle(flatten(a), flatten(b), flatten(c))),
+        2 => (point(), 0.1f32..1.5, (0.2f32..3.0, 0.2f32..3.0, 0.2f32..3.0), -3.0f32..3.0)
+            .prop_map(|(c, r, (sx, sy, sz), angle)| Prim::Ellipsoid(c, r, Vec3::new(sx, sy, sz), angle)),
+        1 => ((-1i32..=1, -1i32..=1, -1i32..=1), coord()).prop_map(|((x, y, z), o)| {
+            let n = Vec3::new(x as f32, y as f32, z as f32);
+            Prim::Plane(if n == Vec3::ZERO { Vec3::Y } else { n }, o)
+        }),
+    ]
+}
+
+fn build_world(prims: &[Prim]) -> World {
+    let mut w = World::default();
+    for p in prims {
+        match *p {
+            Prim::Sphere(c, r) => {
+                w.spheres.push(Sphere { center: c, radius: r });
+                w.sphere_materials.push(0);
+            }
+            Prim::Triangle(a, b, c) => {
+                w.triangles.push(Triangle::new(a, b, c, false));
+                w.triangle_materials.push(0);
+            }
+            Prim::Ellipsoid(c, r, scale, angle) => {
+                let m = Affine3A::from_translation(c)
+                    * Affine3A::from_rotation_y(angle)
+                    * Affine3A::from_scale(scale);
+                w.ellipsoids.push(Ellipsoid::new(Sphere { center: Vec3::ZERO, radius: r }, m));
+                w.ellipsoid_materials.push(0);
+            }
+            Prim::Plane(n, o) => {
+                w.planes.push(Plane::new(n, o).unwrap());
+                w.plane_materials.push(0);
+            }
+        }
+    }
+    w
+}
+
+fn direction() -> impl Strategy<Value = Vec3> {
+    prop_oneof![
+        // Axis-parallel, both signs.
+        (0usize..3, prop::bool::ANY).prop_map(|(a, neg)| {
+            let mut d = Vec3::ZERO;
+            d[a] = if neg { -1.0 } else { 1.0 };
+            d
+        }),
+        // Lattice diagonals hit edges and corners exactly.
+        (-1i32..=1, -1i32..=1, -1i32..=1)
+            .prop_filter("non-zero", |v| *v != (0, 0, 0))
+            .prop_map(|(x, y, z)| Vec3::new(x as f32, y as f32, z as f32)),
+        (-1.0f32..1.0, -1.0f32..1.0, -1.0f32..1.0)
+            .prop_filter("non-zero", |(x, y, z)| x * x + y * y + z * z > 1e-4)
+            .prop_map(|(x, y, z)| Vec3::new(x, y, z).normalize()),
+    ]
+}
+
+fn ray() -> impl Strategy<Value = (Ray, f32)> {
+    let origin = (point(), prop::bool::weighted(0.3)).prop_map(|(p, far)| if far { p * 3.0 } else { p });
+    let tmin = prop_oneof![Just(0.0f32), Just(f32::NEG_INFINITY), Just(1e-3f32)];
+    (origin, direction(), tmin).prop_map(|(o, d, tmin)| (Ray::new(o, d), tmin))
+}
+
+fn resolution() -> impl Strategy<Value = [u32; 3]> {
+    prop_oneof![
+        Just([1, 1, 1]),
+        Just([4, 4, 4]),
+        Just([17, 3, 29]),
+        (1u32..12, 1u32..12, 1u32..12).prop_map(|(a, b, c)| [a, b, c])
+    ]
+}
+
+fn check_scene(prims: &[Prim], cells: [u32; 3], rays: &[(Ray, f32)]) -> Result<(), TestCaseError> {
+    let world = build_world(prims);
+    let grids = [
+        Grid::build(&world, cells).unwrap(),
+        Grid::build(&world, cells).unwrap().without_mailbox(),
+        Grid::build(&world, auto_resolution(&world)).unwrap(),
+    ];
+    for (ray, tmin) in rays {
+        let mut s = RayStats::default();
+        let expect = Linear.intersect(&world, ray, *tmin, f32::INFINITY, &mut s);
+        let blocked = Linear.occluded(&world, ray, *tmin, 5.0, &mut s);
+        for grid in &grids {
+            let got = grid.intersect(&world, ray, *tmin, f32::INFINITY, &mut s);
+            match (expect, got) {
+                (None, None) => {}
+                (Some(e), Some(g)) => {
+                    prop_assert_eq!(e.t, g.t, "t differs for {:?} (cells {:?})", ray, cells);
+                    // A different primitive is only acceptable as an exact tie.
+                    if e.prim != g.prim {
+                        let mut s2 = RayStats::default();
+                        let t_other = world.intersect_prim(e.prim, ray, *tmin, f32::INFINITY, &mut s2);
+                        prop_assert_eq!(t_other, Some(g.t), "primitive differs without a tie");
+                    }
+                }
+                _ => prop_assert!(false, "hit/miss differs for {:?}: brute {:?}, grid {:?}", ray, expect, got),
+            }
+            prop_assert_eq!(grid.occluded(&world, ray, *tmin, 5.0, &mut s), blocked, "any-hit differs for {:?}", ray);
+        }
+    }
+    Ok(())
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 400, ..ProptestConfig::default() })]
+
+    #[test]
+    fn grid_closest_and_any_hit_match_brute_force(
+        prims in prop::collection::vec(prim(false), 1..24),
+        cells in resolution(),
+        rays in prop::collection::vec(ray(), 40),
+    ) {
+        check_scene(&prims, cells, &rays)?;
+    }
+
+    /// Scenes whose box has zero thickness along z.
+    #[test]
+    fn flat_scenes_match_brute_force(
+        prims in prop::collection::vec(prim(true).prop_filter("bounded, flat", |p| matches!(p, Prim::Triangle(..))), 1..16),
+        cells in resolution(),
+        rays in prop::collection::vec(ray(), 40),
+    ) {
+        check_scene(&prims, cells, &rays)?;
+    }
+}
+
+// ---------------------------------------------------------------- course scenes
+
+/// Renders one command line with brute force and with each grid, and
+/// demands byte-identical colour images and identical ray counts.
+fn identity_for_line(words: &[String], assignment: u32) -> (usize, usize) {
+    let mut args = parse_render_args(words).unwrap();
+    let input = args.input.clone().unwrap();
+    args.input = Some(scenes_dir().join(format!("assignment{assignment}")).join(input));
+    let course_grid = args.grid;
+    args.grid = None;
+    let job = RenderJob::from_args(args).unwrap();
+    let scene = job.load_scene().unwrap();
+    let (w, h) = job.args.size;
+    let progress = Progress::new(ProgressMode::Quiet, 1);
+    let render_with = |accel: &dyn Accelerator| {
+        let tracer = Tracer {
+            world: &scene.world,
+            accel,
+            materials: &scene.materials,
+            lights: &scene.lights,
+            ambient: scene.ambient,
+            background: scene.background,
+            options: job.shading(),
+        };
+        let (frame, stats) = render(&scene, &tracer, w, h, &progress);
+        (gridtrace::image::to_rgb8(&frame.colors()), stats)
+    };
+    let (reference, ref_stats) = render_with(&Linear);
+    let mut resolutions: BTreeSet<[u32; 3]> = [[10, 10, 10], [1, 1, 1], [17, 3, 29]].into_iter().collect();
+    resolutions.insert(auto_resolution(&scene.world));
+    if let Some(GridSpec::Cells(c)) = course_grid {
+        resolutions.insert(c);
+    }
+    let mut differing = 0;
+    for cells in &resolutions {
+        let grid = Grid::build(&scene.world, *cells).unwrap();
+        let (img, stats) = render_with(&grid);
+        let diff = img.chunks(3).zip(reference.chunks(3)).filter(|(a, b)| a != b).count();
+        differing += diff;
+        assert_eq!(diff, 0, "{}: grid {cells:?} differs from brute force in {diff} pixels", words.join(" "));
+        assert_eq!(stats.non_shadow_rays, ref_stats.non_shadow_rays, "{}: {cells:?}", words.join(" "));
+        assert_eq!(stats.shadow_rays, ref_stats.shadow_rays, "{}: {cells:?}", words.join(" "));
+    }
+    (resolutions.len(), differing)
+}
+
+fn identity_for_assignment(n: u32) -> usize {
+    let mut seen = BTreeSet::new();
+    let mut compared = 0;
+    for words in course_commands(n) {
+        if words.iter().any(|w| w.starts_with("-visualize_grid")) {
+            continue;
+        }
+        // Lines that differ only in output names or preview flags render the same picture.
+        let key: Vec<String> = words
+            .iter()
+            .filter(|w| !w.ends_with(".tga") && !["-gui", "-gouraud", "-stats"].contains(&w.as_str()))
+            .filter(|w| *w != "-grid")
+            .cloned()
+            .collect();
+        if !seen.insert(key) {
+            continue;
+        }
+        let (grids, _) = identity_for_line(&words, n);
+        compared += grids;
+    }
+    compared
+}
+
+#[test]
+fn course_scenes_identical_with_grids_a1_to_a4() {
+    let n: usize = (1..=4).map(identity_for_assignment).sum();
+    assert!(n > 100, "compared only {n} renders");
+}
+
+#[test]
+fn course_scenes_identical_with_grids_a5_a6() {
+    let n: usize = (5..=6).map(identity_for_assignment).sum();
+    assert!(n > 40, "compared only {n} renders");
+}
