@@ -52,6 +52,19 @@ fn prim(flat: bool) -> impl Strategy<Value = Prim> {
     ]
 }
 
+/// Bounded primitives lying in the plane z = 0.5 (planes and spheres would
+/// give the box thickness).
+fn flat_prim() -> impl Strategy<Value = Prim> {
+    prim(true).prop_map(|p| match p {
+        Prim::Triangle(..) => p,
+        Prim::Sphere(c, _) | Prim::Ellipsoid(c, ..) => {
+            let c = Vec3::new(c.x, c.y, 0.5);
+            Prim::Triangle(c, c + Vec3::X, c + Vec3::Y)
+        }
+        Prim::Plane(n, o) => Prim::Triangle(Vec3::new(o, 0.0, 0.5), Vec3::new(n.x, n.y, 0.5), Vec3::new(0.0, o, 0.5)),
+    })
+}
+
 fn build_world(prims: &[Prim]) -> World {
     let mut w = World::default();
     for p in prims {
@@ -160,7 +173,7 @@ proptest! {
     /// Scenes whose box has zero thickness along z.
     #[test]
     fn flat_scenes_match_brute_force(
-        prims in prop::collection::vec(prim(true).prop_filter("bounded, flat", |p| matches!(p, Prim::Triangle(..))), 1..16),
+        prims in prop::collection::vec(flat_prim(), 1..16),
         cells in resolution(),
         rays in prop::collection::vec(ray(), 40),
     ) {
