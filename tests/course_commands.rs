@@ -29,7 +29,10 @@ fn run_assignment(n: u32) -> usize {
     for words in &lines {
         let cwd = scratch_dir(&format!("a{n}"));
         let mut args = words.clone();
-        let i = args.iter().position(|w| w == "-input").expect("every course line has -input");
+        let i = args
+            .iter()
+            .position(|w| w == "-input")
+            .expect("every course line has -input");
         args[i + 1] = scenes.join(&args[i + 1]).to_string_lossy().into_owned();
         let argv: Vec<&str> = args.iter().map(String::as_str).collect();
         let out = gridtrace(&argv, &cwd);
@@ -41,7 +44,10 @@ fn run_assignment(n: u32) -> usize {
             String::from_utf8_lossy(&out.stderr)
         );
         let stdout = String::from_utf8_lossy(&out.stdout);
-        assert!(stdout.contains("RAY TRACING STATISTICS"), "`{line}` printed no statistics");
+        assert!(
+            stdout.contains("RAY TRACING STATISTICS"),
+            "`{line}` printed no statistics"
+        );
         let size = flag_values(words, "-size", 2).expect("every course line has -size");
         let (w, h): (u32, u32) = (size[0].parse().unwrap(), size[1].parse().unwrap());
         for name in named_outputs(words) {
@@ -100,13 +106,21 @@ fn every_course_scene_parses() {
         let mut files: Vec<_> = std::fs::read_dir(&dir)
             .unwrap()
             .map(|e| e.unwrap().path())
-            .filter(|p| p.extension().is_some_and(|e| e == "txt") && p.file_name().unwrap() != "COMMANDS.txt")
+            .filter(|p| {
+                p.extension().is_some_and(|e| e == "txt")
+                    && p.file_name().unwrap() != "COMMANDS.txt"
+            })
             .collect();
         files.sort();
         for f in files {
             let desc = gridtrace::scene::parse_scene_file(&f).unwrap_or_else(|e| panic!("{e}"));
-            let scene = gridtrace::render::Scene::from_desc(desc).unwrap_or_else(|e| panic!("{}: {e}", f.display()));
-            assert!(scene.world.primitive_count() > 0, "{}: no primitives", f.display());
+            let scene = gridtrace::render::Scene::from_desc(desc)
+                .unwrap_or_else(|e| panic!("{}: {e}", f.display()));
+            assert!(
+                scene.world.primitive_count() > 0,
+                "{}: no primitives",
+                f.display()
+            );
             count += 1;
         }
     }
@@ -121,7 +135,16 @@ fn cube_statistics_match_the_course() {
     let scene = scenes_dir().join("assignment2/scene2_08_cube.txt");
     let cwd = scratch_dir("cube-stats");
     let out = gridtrace(
-        &["-input", scene.to_str().unwrap(), "-size", "300", "300", "-no_shadows", "-output", "c.tga"],
+        &[
+            "-input",
+            scene.to_str().unwrap(),
+            "-size",
+            "300",
+            "300",
+            "-no_shadows",
+            "-output",
+            "c.tga",
+        ],
         &cwd,
     );
     assert!(out.status.success());

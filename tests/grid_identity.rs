@@ -5,6 +5,7 @@
 mod common;
 
 use common::*;
+use glam::{Affine3A, Vec3};
 use gridtrace::accel::grid::auto_resolution;
 use gridtrace::accel::{Accelerator, Grid, Linear};
 use gridtrace::cli::RenderJob;
@@ -13,7 +14,6 @@ use gridtrace::geometry::{Ellipsoid, Plane, Ray, Sphere, Triangle};
 use gridtrace::render::{Progress, ProgressMode, Tracer, render};
 use gridtrace::stats::RayStats;
 use gridtrace::world::World;
-use glam::{Affine3A, Vec3};
 use proptest::prelude::*;
 use std::collections::BTreeSet;
 
@@ -61,7 +61,11 @@ fn flat_prim() -> impl Strategy<Value = Prim> {
             let c = Vec3::new(c.x, c.y, 0.5);
             Prim::Triangle(c, c + Vec3::X, c + Vec3::Y)
         }
-        Prim::Plane(n, o) => Prim::Triangle(Vec3::new(o, 0.0, 0.5), Vec3::new(n.x, n.y, 0.5), Vec3::new(0.0, o, 0.5)),
+        Prim::Plane(n, o) => Prim::Triangle(
+            Vec3::new(o, 0.0, 0.5),
+            Vec3::new(n.x, n.y, 0.5),
+            Vec3::new(0.0, o, 0.5),
+        ),
     })
 }
 
@@ -70,7 +74,10 @@ fn build_world(prims: &[Prim]) -> World {
     for p in prims {
         match *p {
             Prim::Sphere(c, r) => {
-                w.spheres.push(Sphere { center: c, radius: r });
+                w.spheres.push(Sphere {
+                    center: c,
+                    radius: r,
+                });
                 w.sphere_materials.push(0);
             }
             Prim::Triangle(a, b, c) => {
@@ -81,7 +88,13 @@ fn build_world(prims: &[Prim]) -> World {
                 let m = Affine3A::from_translation(c)
                     * Affine3A::from_rotation_y(angle)
                     * Affine3A::from_scale(scale);
-                w.ellipsoids.push(Ellipsoid::new(Sphere { center: Vec3::ZERO, radius: r }, m));
+                w.ellipsoids.push(Ellipsoid::new(
+                    Sphere {
+                        center: Vec3::ZERO,
+                        radius: r,
+                    },
+                    m,
+                ));
                 w.ellipsoid_materials.push(0);
             }
             Prim::Plane(n, o) => {
@@ -112,7 +125,8 @@ fn direction() -> impl Strategy<Value = Vec3> {
 }
 
 fn ray() -> impl Strategy<Value = (Ray, f32)> {
-    let origin = (point(), prop::bool::weighted(0.3)).prop_map(|(p, far)| if far { p * 3.0 } else { p });
+    let origin =
+        (point(), prop::bool::weighted(0.3)).prop_map(|(p, far)| if far { p * 3.0 } else { p });
     let tmin = prop_oneof![Just(0.0f32), Just(f32::NEG_INFINITY), Just(1e-3f32)];
     (origin, direction(), tmin).prop_map(|(o, d, tmin)| (Ray::new(o, d), tmin))
 }
@@ -146,13 +160,25 @@ fn check_scene(prims: &[Prim], cells: [u32; 3], rays: &[(Ray, f32)]) -> Result<(
                     // A different primitive is only acceptable as an exact tie.
                     if e.prim != g.prim {
                         let mut s2 = RayStats::default();
-                        let t_other = world.intersect_prim(e.prim, ray, *tmin, f32::INFINITY, &mut s2);
+                        let t_other =
+                            world.intersect_prim(e.prim, ray, *tmin, f32::INFINITY, &mut s2);
                         prop_assert_eq!(t_other, Some(g.t), "primitive differs without a tie");
                     }
                 }
-                _ => prop_assert!(false, "hit/miss differs for {:?}: brute {:?}, grid {:?}", ray, expect, got),
+                _ => prop_assert!(
+                    false,
+                    "hit/miss differs for {:?}: brute {:?}, grid {:?}",
+                    ray,
+                    expect,
+                    got
+                ),
             }
-            prop_assert_eq!(grid.occluded(&world, ray, *tmin, 5.0, &mut s), blocked, "any-hit differs for {:?}", ray);
+            prop_assert_eq!(
+                grid.occluded(&world, ray, *tmin, 5.0, &mut s),
+                blocked,
+                "any-hit differs for {:?}",
+                ray
+            );
         }
     }
     Ok(())
@@ -188,7 +214,11 @@ proptest! {
 fn identity_for_line(words: &[String], assignment: u32) -> (usize, usize) {
     let mut args = parse_render_args(words).unwrap();
     let input = args.input.clone().unwrap();
-    args.input = Some(scenes_dir().join(format!("assignment{assignment}")).join(input));
+    args.input = Some(
+        scenes_dir()
+            .join(format!("assignment{assignment}"))
+            .join(input),
+    );
     let course_grid = args.grid;
     args.grid = None;
     let job = RenderJob::from_args(args).unwrap();
@@ -209,7 +239,8 @@ fn identity_for_line(words: &[String], assignment: u32) -> (usize, usize) {
         (gridtrace::image::to_rgb8(&frame.colors()), stats)
     };
     let (reference, ref_stats) = render_with(&Linear);
-    let mut resolutions: BTreeSet<[u32; 3]> = [[10, 10, 10], [1, 1, 1], [17, 3, 29]].into_iter().collect();
+    let mut resolutions: BTreeSet<[u32; 3]> =
+        [[10, 10, 10], [1, 1, 1], [17, 3, 29]].into_iter().collect();
     resolutions.insert(auto_resolution(&scene.world));
     if let Some(GridSpec::Cells(c)) = course_grid {
         resolutions.insert(c);
@@ -218,11 +249,30 @@ fn identity_for_line(words: &[String], assignment: u32) -> (usize, usize) {
     for cells in &resolutions {
         let grid = Grid::build(&scene.world, *cells).unwrap();
         let (img, stats) = render_with(&grid);
-        let diff = img.chunks(3).zip(reference.chunks(3)).filter(|(a, b)| a != b).count();
+        let diff = img
+            .chunks(3)
+            .zip(reference.chunks(3))
+            .filter(|(a, b)| a != b)
+            .count();
         differing += diff;
-        assert_eq!(diff, 0, "{}: grid {cells:?} differs from brute force in {diff} pixels", words.join(" "));
-        assert_eq!(stats.non_shadow_rays, ref_stats.non_shadow_rays, "{}: {cells:?}", words.join(" "));
-        assert_eq!(stats.shadow_rays, ref_stats.shadow_rays, "{}: {cells:?}", words.join(" "));
+        assert_eq!(
+            diff,
+            0,
+            "{}: grid {cells:?} differs from brute force in {diff} pixels",
+            words.join(" ")
+        );
+        assert_eq!(
+            stats.non_shadow_rays,
+            ref_stats.non_shadow_rays,
+            "{}: {cells:?}",
+            words.join(" ")
+        );
+        assert_eq!(
+            stats.shadow_rays,
+            ref_stats.shadow_rays,
+            "{}: {cells:?}",
+            words.join(" ")
+        );
     }
     (resolutions.len(), differing)
 }
@@ -237,7 +287,9 @@ fn identity_for_assignment(n: u32) -> usize {
         // Lines that differ only in output names or preview flags render the same picture.
         let key: Vec<String> = words
             .iter()
-            .filter(|w| !w.ends_with(".tga") && !["-gui", "-gouraud", "-stats"].contains(&w.as_str()))
+            .filter(|w| {
+                !w.ends_with(".tga") && !["-gui", "-gouraud", "-stats"].contains(&w.as_str())
+            })
             .filter(|w| *w != "-grid")
             .cloned()
             .collect();

@@ -140,7 +140,9 @@ pub fn run_render(job: &RenderJob) -> Result<()> {
         check_resolution(cells)?;
     }
     if (a.visualize_grid || a.visualize_grid_count) && a.grid.is_none() {
-        return Err(Error::Usage("-visualize_grid needs a grid: add -grid nx ny nz (or -grid auto)".into()));
+        return Err(Error::Usage(
+            "-visualize_grid needs a grid: add -grid nx ny nz (or -grid auto)".into(),
+        ));
     }
     let scene = job.load_scene()?;
     if !a.quiet {

@@ -1,0 +1,203 @@
+//! Pictures whose every pixel can be worked out by hand: an orthographic
+//! sphere's hit mask, depth and normals; a plane's horizon; a transformed
+//! sphere against the same sphere written without a transform; and the
+//! same bytes for any thread count.
+
+use gridtrace::accel::{Accelerator, Grid, Linear};
+use gridtrace::render::{
+    Frame, Progress, ProgressMode, Scene, ShadingOptions, Tracer, pixel_to_plane, render,
+};
+use gridtrace::scene::parse_scene;
+use std::path::Path;
+
+fn scene(text: &str) -> Scene {
+    Scene::from_desc(parse_scene(text, Path::new("analytic.txt")).unwrap()).unwrap()
+}
+
+fn frame_with(
+    scene: &Scene,
+    accel: &dyn Accelerator,
+    w: u32,
+    h: u32,
+    options: ShadingOptions,
+) -> Frame {
+    let tracer = Tracer {
+        world: &scene.world,
+        accel,
+        materials: &scene.materials,
+        lights: &scene.lights,
+        ambient: scene.ambient,
+        background: scene.background,
+        options,
+    };
+    render(scene, &tracer, w, h, &Progress::new(ProgressMode::Quiet, 1)).0
+}
+
+fn frame(scene: &Scene, w: u32, h: u32) -> Frame {
+    frame_with(scene, &Linear, w, h, ShadingOptions::default())
+}
+
+const ORTHO_SPHERE: &str = "
+OrthographicCamera { center 0 0 10 direction 0 0 -1 up 0 1 0 size 4 }
+Background { color 0 0 1 }
+Materials { numMaterials 1 PhongMaterial { diffuseColor 1 0 0 } }
+Group { numObjects 1 MaterialIndex 0 Sphere { center 0 0 0 radius 1 } }
+";
+
+#[test]
+fn orthographic_sphere_mask_depth_and_normals() {
+    let s = scene(ORTHO_SPHERE);
+    let (w, h) = (64, 64);
+    let f = frame(&s, w, h);
+    for row in 0..h {
+        for i in 0..w {
+            let j = h - 1 - row;
+            let (x, y) = pixel_to_plane(i, j, w, h);
+            let (px, py) = (x * 4.0, y * 4.0);
+            let r2 = px * px + py * py;
+            let sample = f.samples[(row * w + i) as usize];
+            if r2 < 0.98 {
+                // No lights: ambient forced to 1, so the flat diffuse colour.
+                assert_eq!(
+                    sample.color,
+                    glam::Vec3::new(1.0, 0.0, 0.0),
+                    "pixel {i},{j}"
+                );
+                let z = (1.0 - r2).sqrt();
+                let t = sample.t.expect("hit");
+                assert!((t - (10.0 - z)).abs() < 1e-4, "depth at {i},{j}: {t}");
+                let n = sample.normal;
+                assert!(
+                    (n - glam::Vec3::new(px, py, z)).length() < 1e-3,
+                    "normal at {i},{j}: {n:?}"
+                );
+            } else if r2 > 1.02 {
+                assert_eq!(
+                    sample.color,
+                    glam::Vec3::new(0.0, 0.0, 1.0),
+                    "pixel {i},{j}"
+                );
+                assert_eq!(sample.t, None);
+            }
+        }
+    }
+    // Depth image: t0 = 9 (white) .. t1 = 10 (black); the centre is at t = 9.
+    let depth = f.depth_image(9.0, 10.0);
+    let centre = depth[(32 * w + 32) as usize];
+    assert!(centre.x > 0.99, "{centre:?}");
+    assert_eq!(depth[0], glam::Vec3::ZERO);
+}
+
+#[test]
+fn orthographic_rays_see_behind_the_camera() {
+    // scene1_07's situation: the camera sits inside the sphere.
+    let text = ORTHO_SPHERE.replace("center 0 0 10", "center 0 0 0");
+    let f = frame(&scene(&text), 8, 8);
+    let t = f.samples[(4 * 8 + 4) as usize].t.unwrap();
+    assert!(
+        t < 0.0 && t > -1.01,
+        "the first hit is the back of the sphere behind the eye: {t}"
+    );
+}
+
+#[test]
+fn plane_horizon_row() {
+    // Perspective camera looking along -z, 90 degrees, floor at y = -1: rows
+    // below the middle see the floor, rows above see the background.
+    let text = "
+PerspectiveCamera { center 0 0 0 direction 0 0 -1 up 0 1 0 angle 90 }
+Background { color 0 0 1 }
+Materials { numMaterials 1 PhongMaterial { diffuseColor 0 1 0 } }
+Group { numObjects 1 MaterialIndex 0 Plane { normal 0 1 0 offset -1 } }
+";
+    let f = frame(&scene(text), 20, 20);
+    for row in 0..20u32 {
+        let c = f.samples[(row * 20 + 10) as usize];
+        if row < 10 {
+            assert_eq!(c.t, None, "row {row} is sky");
+        } else {
+            let t = c.t.expect("floor");
+            // The ray through the pixel centre at height y hits the floor at t = |d| / |y|.
+            let (_, y) = pixel_to_plane(10, 19 - row, 20, 20);
+            let d = glam::Vec3::new((10.5 - 10.0) / 20.0 * 2.0, 2.0 * y, -1.0);
+            assert!(
+                (t - d.length() / (2.0 * y).abs()).abs() < 1e-3,
+                "row {row}: {t}"
+            );
+        }
+    }
+}
+
+#[test]
+fn transformed_sphere_matches_plain_sphere() {
+    let lit = "
+PerspectiveCamera { center 0 0 10 direction 0 0 -1 up 0 1 0 angle 30 }
+Lights { numLights 1 DirectionalLight { direction -0.5 -0.5 -1 color 1 1 1 } }
+Background { color 0 0 0 ambientLight 0.1 0.1 0.1 }
+Materials { numMaterials 1 PhongMaterial { diffuseColor 1 1 1 specularColor 1 1 1 exponent 20 } }
+";
+    let plain = format!(
+        "{lit} Group {{ numObjects 1 MaterialIndex 0 Sphere {{ center 1 0.5 0 radius 2 }} }}"
+    );
+    let transformed = format!(
+        "{lit} Group {{ numObjects 1 MaterialIndex 0 Transform {{ Translate 1 0.5 0 YRotate 30 UniformScale 2 \
+         Sphere {{ center 0 0 0 radius 1 }} }} }}"
+    );
+    // A non-uniform scale undone by a second transform: stays an ellipsoid
+    // in the world, but must still look like the sphere.
+    let ellipsoid = format!(
+        "{lit} Group {{ numObjects 1 MaterialIndex 0 Transform {{ Translate 1 0.5 0 Scale 2 1 1 \
+         Transform {{ Scale 1 2 2 Sphere {{ center 0 0 0 radius 1 }} }} }} }}"
+    );
+    let a = frame(&scene(&plain), 48, 48);
+    for other in [&transformed, &ellipsoid] {
+        let b = frame(&scene(other), 48, 48);
+        let bytes = |f: &Frame| gridtrace::image::to_rgb8(&f.colors());
+        let (ba, bb) = (bytes(&a), bytes(&b));
+        let worst = ba
+            .iter()
+            .zip(&bb)
+            .map(|(x, y)| x.abs_diff(*y))
+            .max()
+            .unwrap();
+        assert!(
+            worst <= 1,
+            "transformed sphere differs by up to {worst} levels"
+        );
+    }
+}
+
+#[test]
+fn same_bytes_for_any_thread_count() {
+    let text =
+        std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/demo.txt"))
+            .unwrap();
+    let mesh = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/demo_torus.obj"),
+    )
+    .unwrap();
+    let desc = gridtrace::scene::parse_scene_with_meshes(
+        &text,
+        Path::new("demo.txt"),
+        &[("demo_torus.obj", &mesh)],
+    )
+    .unwrap();
+    let s = Scene::from_desc(desc).unwrap();
+    let grid = Grid::build(&s.world, [12, 6, 9]).unwrap();
+    let options = ShadingOptions {
+        bounces: 4,
+        min_weight: 0.01,
+        ..ShadingOptions::default()
+    };
+    let run = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        let f = pool.install(|| frame_with(&s, &grid, 96, 72, options));
+        gridtrace::image::to_rgb8(&f.colors())
+    };
+    let one = run(1);
+    assert_eq!(one, run(2));
+    assert_eq!(one, run(5));
+}
