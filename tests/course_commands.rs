@@ -22,6 +22,59 @@ fn named_outputs(words: &[String]) -> Vec<String> {
     out
 }
 
+/// Golden images live in tests/golden/assignmentN/<name>.png. They were
+/// produced by gridtrace itself (there are no course reference images) and
+/// reviewed by eye on the contact sheet before being committed; this catches
+/// regressions. `GRIDTRACE_UPDATE_GOLDEN=1` rewrites them instead.
+fn check_golden(n: u32, name: &str, w: u32, h: u32, rgb: &[u8], line: &str) {
+    let stem = Path::new(name)
+        .file_stem()
+        .unwrap()
+        .to_string_lossy()
+        .into_owned();
+    let golden = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join(format!("tests/golden/assignment{n}/{stem}.png"));
+    if std::env::var_os("GRIDTRACE_UPDATE_GOLDEN").is_some() {
+        std::fs::create_dir_all(golden.parent().unwrap()).unwrap();
+        image::RgbImage::from_raw(w, h, rgb.to_vec())
+            .unwrap()
+            .save(&golden)
+            .unwrap();
+        return;
+    }
+    assert!(
+        golden.is_file(),
+        "`{line}`: no golden image {}; render it with GRIDTRACE_UPDATE_GOLDEN=1, look at it, commit it",
+        golden.display()
+    );
+    let expected = image::open(&golden).unwrap().to_rgb8();
+    assert_eq!(
+        (expected.width(), expected.height()),
+        (w, h),
+        "{}: size",
+        golden.display()
+    );
+    let cmp = compare_rgb(rgb, expected.as_raw());
+    if !cmp.within_tolerance() {
+        let diff = write_diff(
+            &format!("assignment{n}-{stem}"),
+            w,
+            h,
+            rgb,
+            expected.as_raw(),
+        );
+        panic!(
+            "`{line}`: {name} differs from {}: {} of {} pixels off by more than {CHANNEL_TOLERANCE} levels, \
+             mean difference {:.3} levels; diff image written to {}",
+            golden.display(),
+            cmp.different_pixels,
+            cmp.total_pixels,
+            cmp.mean_difference,
+            diff.display()
+        );
+    }
+}
+
 fn run_assignment(n: u32) -> usize {
     let scenes = scenes_dir().join(format!("assignment{n}"));
     let lines = course_commands(n);
@@ -51,8 +104,9 @@ fn run_assignment(n: u32) -> usize {
         let size = flag_values(words, "-size", 2).expect("every course line has -size");
         let (w, h): (u32, u32) = (size[0].parse().unwrap(), size[1].parse().unwrap());
         for name in named_outputs(words) {
-            let (iw, ih, _) = read_tga(&cwd.join(&name));
+            let (iw, ih, rgb) = read_tga(&cwd.join(&name));
             assert_eq!((iw, ih), (w, h), "`{line}`: {name} has the wrong size");
+            check_golden(n, &name, iw, ih, &rgb, &line);
         }
         // Nothing else is left behind (no temporary files).
         let left: Vec<_> = std::fs::read_dir(&cwd)

@@ -2,6 +2,7 @@
 //! the mapping of every outcome to an exit code (0 success, 2 user error).
 
 pub mod args;
+pub mod contact_sheet;
 mod render_cmd;
 
 use crate::error::Error;
@@ -55,6 +56,7 @@ pub fn run(argv: &[String]) -> i32 {
             return 0;
         }
         Some("demo") => render_cmd::run_demo(&words[1..]),
+        Some("contact-sheet") => contact_sheet::run_contact_sheet(&words[1..]),
         Some(_) => {
             args::parse_render_args(words).and_then(|a| run_render(&RenderJob::from_args(a)?))
         }

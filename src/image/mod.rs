@@ -7,6 +7,8 @@
 //! the same folder and renamed into place, so a failed or interrupted render
 //! never leaves a partial image behind.
 
+pub mod font;
+
 use crate::error::{Error, Result};
 use glam::Vec3;
 use std::io::{BufWriter, Write};
@@ -154,12 +156,41 @@ pub fn write_atomically(path: &Path, bytes: &[u8]) -> Result<()> {
     })
 }
 
-/// Reads any image the `image` crate knows (PNG, TGA, PPM) as RGB bytes.
+/// Reads an image as RGB bytes, rows from the top: uncompressed 24-bit TGA
+/// as gridtrace writes it, or PNG.
 pub fn read_rgb8(path: &Path) -> Result<(u32, u32, Vec<u8>)> {
-    let img = image::open(path)
+    let bytes = std::fs::read(path).map_err(|e| Error::file(path, e))?;
+    if ImageFormat::from_path(path)? == ImageFormat::Tga {
+        return decode_tga(&bytes)
+            .ok_or_else(|| Error::file(path, "not an uncompressed 24-bit TGA"));
+    }
+    let img = image::load_from_memory(&bytes)
         .map_err(|e| Error::file(path, e))?
         .to_rgb8();
     Ok((img.width(), img.height(), img.into_raw()))
+}
+
+fn decode_tga(bytes: &[u8]) -> Option<(u32, u32, Vec<u8>)> {
+    if bytes.len() < 18 || bytes[2] != 2 || bytes[16] != 24 {
+        return None;
+    }
+    let w = u16::from_le_bytes([bytes[12], bytes[13]]) as u32;
+    let h = u16::from_le_bytes([bytes[14], bytes[15]]) as u32;
+    let body = bytes.get(18 + bytes[0] as usize..)?;
+    if body.len() < (w * h * 3) as usize {
+        return None;
+    }
+    let top_down = bytes[17] & 0x20 != 0;
+    let mut rgb = vec![0u8; (w * h * 3) as usize];
+    for row in 0..h {
+        let src_row = if top_down { row } else { h - 1 - row };
+        for x in 0..w {
+            let s = ((src_row * w + x) * 3) as usize;
+            let d = ((row * w + x) * 3) as usize;
+            rgb[d..d + 3].copy_from_slice(&[body[s + 2], body[s + 1], body[s]]);
+        }
+    }
+    Some((w, h, rgb))
 }
 
 #[cfg(test)]
@@ -177,6 +208,20 @@ mod tests {
         );
         // B, G, R with truncation: 0.5 -> 127, 0.999 -> 254.
         assert_eq!(&bytes[18..], &[0, 127, 255, 254, 0, 255]);
+    }
+
+    #[test]
+    fn tga_round_trip() {
+        let px = [
+            Vec3::new(1.0, 0.0, 0.0),
+            Vec3::new(0.0, 1.0, 0.0),
+            Vec3::ZERO,
+            Vec3::ONE,
+        ];
+        let bytes = encode(ImageFormat::Tga, 2, 2, &px).unwrap();
+        let (w, h, rgb) = decode_tga(&bytes).unwrap();
+        assert_eq!((w, h), (2, 2));
+        assert_eq!(rgb, to_rgb8(&px));
     }
 
     #[test]
