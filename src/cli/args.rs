@@ -73,6 +73,11 @@ pub const FLAGS: &[FlagSpec] = &[
         "like -visualize_grid, coloured by objects per cell",
     ),
     flag(
+        "no_mailbox",
+        "",
+        "grid: retest primitives in every cell (to measure what mailboxing saves)",
+    ),
+    flag(
         "stats",
         "",
         "print the statistics block (printed by default; accepted for the course lines)",

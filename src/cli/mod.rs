@@ -3,6 +3,7 @@
 
 pub mod args;
 pub mod contact_sheet;
+pub mod grid_tools;
 mod render_cmd;
 
 use crate::error::Error;
@@ -22,6 +23,15 @@ The course's own command lines work as they are (the word `raytracer` in front
 is accepted too).
 ";
 
+const SUBCOMMANDS: &str = "
+subcommands:
+  demo [render flags]                      the bundled scene (640x480, grid auto, 5 bounces); -output demo.png
+  voxels -input F -grid NX NY NZ           the grid as a modelling primitive: occupancy per z slice, as text
+  march --bounds X0 Y0 Z0 X1 Y1 Z1 --cells NX NY NZ --origin X Y Z --direction X Y Z
+                                           the cells a ray visits (3DDDA), one line each
+  contact-sheet --scenes DIR [-output F]   every course command line, tiled into one labelled PNG
+";
+
 fn help() -> String {
     let mut s = String::from(USAGE);
     s.push_str("\nrender flags (also spelled --name, with - or _):\n");
@@ -29,9 +39,7 @@ fn help() -> String {
         let left = format!("-{} {}", f.name, f.values);
         s.push_str(&format!("  {left:<36} {}\n", f.help));
     }
-    s.push_str(
-        "\nsubcommands:\n  demo [render flags]   the bundled scene; -output defaults to demo.png\n",
-    );
+    s.push_str(SUBCOMMANDS);
     s
 }
 
@@ -57,6 +65,8 @@ pub fn run(argv: &[String]) -> i32 {
         }
         Some("demo") => render_cmd::run_demo(&words[1..]),
         Some("contact-sheet") => contact_sheet::run_contact_sheet(&words[1..]),
+        Some("voxels") => grid_tools::run_voxels(&words[1..]),
+        Some("march") => grid_tools::run_march(&words[1..]),
         Some(_) => {
             args::parse_render_args(words).and_then(|a| run_render(&RenderJob::from_args(a)?))
         }

@@ -225,3 +225,86 @@ impl Iterator for GridWalk {
         Some(item)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    fn vec3(r: std::ops::Range<f32>) -> impl Strategy<Value = Vec3> {
+        (r.clone(), r.clone(), r).prop_map(|(x, y, z)| Vec3::new(x, y, z))
+    }
+
+    /// Directions with exact zeros and lattice diagonals as well as random ones.
+    fn direction() -> impl Strategy<Value = Vec3> {
+        prop_oneof![
+            (-2i32..=2, -2i32..=2, -2i32..=2)
+                .prop_filter("non-zero", |v| *v != (0, 0, 0))
+                .prop_map(|(x, y, z)| Vec3::new(x as f32, y as f32, z as f32)),
+            vec3(-1.0..1.0).prop_filter("non-zero", |d| d.length() > 1e-3),
+        ]
+    }
+
+    fn origin() -> impl Strategy<Value = Vec3> {
+        prop_oneof![
+            // On cell faces of the grid below (unit cells from -2).
+            (-3i32..=3, -3i32..=3, -3i32..=3)
+                .prop_map(|(x, y, z)| Vec3::new(x as f32, y as f32, z as f32)),
+            vec3(-4.0..4.0),
+        ]
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig { cases: 2000, ..ProptestConfig::default() })]
+
+        #[test]
+        fn walk_visits_exactly_the_cells_the_segment_crosses(
+            o in origin(),
+            d in direction(),
+            cells in (1u32..6, 1u32..6, 1u32..6),
+            tmin in prop_oneof![Just(0.0f32), Just(f32::NEG_INFINITY), 0.0f32..2.0],
+            tmax in prop_oneof![Just(f32::INFINITY), 1.0f32..6.0],
+        ) {
+            let g = GridGeometry::new(
+                Aabb::new(Vec3::splat(-2.0), Vec3::new(2.0, 1.0, 3.0)),
+                [cells.0, cells.1, cells.2],
+            );
+            let ray = Ray::new(o, d);
+            let steps: Vec<CellStep> = g.walk(&ray, tmin, tmax).collect();
+            // Monotone t, face-neighbour steps, each cell once.
+            for w in steps.windows(2) {
+                prop_assert!(w[0].t_enter <= w[0].t_exit);
+                prop_assert!(w[0].t_exit <= w[1].t_enter + 1e-5);
+                let dist: i64 = (0..3).map(|a| (w[0].cell[a] as i64 - w[1].cell[a] as i64).abs()).sum();
+                prop_assert_eq!(dist, 1, "not a face neighbour: {:?} -> {:?}", w[0].cell, w[1].cell);
+            }
+            let mut seen = std::collections::HashSet::new();
+            for s in &steps {
+                prop_assert!(seen.insert(s.cell), "cell {:?} visited twice", s.cell);
+            }
+            // Every cell the segment passes through with positive length is visited.
+            for k in 0..cells.2 {
+                for j in 0..cells.1 {
+                    for i in 0..cells.0 {
+                        let c = [i, j, k];
+                        let b = g.cell_bounds(c);
+                        // A ray lying in a face shared by two cells passes
+                        // through neither interior; the walk takes one side
+                        // (insertion slack puts primitives on the face in both).
+                        let in_face = (0..3).any(|a| d[a] == 0.0 && (o[a] == b.min[a] || o[a] == b.max[a]));
+                        if let Some((t0, t1)) = b.clip(&ray, tmin, tmax)
+                            && !in_face
+                            && t1 - t0 > 1e-4 * d.length().recip().max(1.0)
+                        {
+                            prop_assert!(seen.contains(&c), "cell {:?} crossed over ({}, {}) but not visited", c, t0, t1);
+                        }
+                    }
+                }
+            }
+            // A miss visits nothing.
+            if g.bounds.clip(&ray, tmin, tmax).is_none() {
+                prop_assert!(steps.is_empty());
+            }
+        }
+    }
+}
