@@ -5,6 +5,7 @@ pub mod args;
 pub mod contact_sheet;
 pub mod grid_tools;
 mod render_cmd;
+pub mod sweep;
 
 use crate::error::Error;
 use std::io::Write;
@@ -29,6 +30,8 @@ subcommands:
   voxels -input F -grid NX NY NZ           the grid as a modelling primitive: occupancy per z slice, as text
   march --bounds X0 Y0 Z0 X1 Y1 Z1 --cells NX NY NZ --origin X Y Z --direction X Y Z
                                            the cells a ray visits (3DDDA), one line each
+  sweep -input F -size W H [--from 1 --to 64] [--repeat 3] [--csv F] [--svg F] [render flags]
+                                           time, intersections/ray, cells/ray against grid resolution
   contact-sheet --scenes DIR [-output F]   every course command line, tiled into one labelled PNG
 ";
 
@@ -67,6 +70,7 @@ pub fn run(argv: &[String]) -> i32 {
         Some("contact-sheet") => contact_sheet::run_contact_sheet(&words[1..]),
         Some("voxels") => grid_tools::run_voxels(&words[1..]),
         Some("march") => grid_tools::run_march(&words[1..]),
+        Some("sweep") => sweep::run_sweep(&words[1..]),
         Some(_) => {
             args::parse_render_args(words).and_then(|a| run_render(&RenderJob::from_args(a)?))
         }
