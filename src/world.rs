@@ -90,14 +90,20 @@ impl World {
         (0..self.planes.len()).map(|i| PrimRef::new(Shape::Plane, i))
     }
 
-    /// World box of a bounded primitive (planes give the empty box).
+    /// World box of a bounded primitive (planes give the empty box), grown
+    /// by a few f32 steps: the intersection routines work from stored edges
+    /// and matrices, and a hit they report may lie an ulp outside the box
+    /// of the nominal vertices. Acceleration structures rely on the box
+    /// containing every hit.
     pub fn bounds_of(&self, p: PrimRef) -> Aabb {
-        match p.shape() {
+        let b = match p.shape() {
             Shape::Triangle => self.triangles[p.index()].bounds(),
             Shape::Sphere => self.spheres[p.index()].bounds(),
             Shape::Ellipsoid => self.ellipsoids[p.index()].bounds,
-            Shape::Plane => Aabb::EMPTY,
-        }
+            Shape::Plane => return Aabb::EMPTY,
+        };
+        let pad = b.min.abs().max(b.max.abs()) * (4.0 * f32::EPSILON);
+        b.padded(pad)
     }
 
     /// Box of everything bounded: the course's "scene bounds" (planes are

@@ -7,7 +7,7 @@ mod common;
 use common::*;
 use glam::{Affine3A, Vec3};
 use gridtrace::accel::grid::auto_resolution;
-use gridtrace::accel::{Accelerator, Grid, Linear};
+use gridtrace::accel::{Accelerator, Bvh, Grid, Linear};
 use gridtrace::cli::RenderJob;
 use gridtrace::cli::args::{GridSpec, parse_render_args};
 use gridtrace::geometry::{Ellipsoid, Plane, Ray, Sphere, Triangle};
@@ -140,12 +140,20 @@ fn resolution() -> impl Strategy<Value = [u32; 3]> {
     ]
 }
 
+fn soak_cases(default: u32) -> u32 {
+    std::env::var("GRIDTRACE_PROPTEST_CASES")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(default)
+}
+
 fn check_scene(prims: &[Prim], cells: [u32; 3], rays: &[(Ray, f32)]) -> Result<(), TestCaseError> {
     let world = build_world(prims);
-    let grids = [
-        Grid::build(&world, cells).unwrap(),
-        Grid::build(&world, cells).unwrap().without_mailbox(),
-        Grid::build(&world, auto_resolution(&world)).unwrap(),
+    let grids: [Box<dyn Accelerator>; 4] = [
+        Box::new(Grid::build(&world, cells).unwrap()),
+        Box::new(Grid::build(&world, cells).unwrap().without_mailbox()),
+        Box::new(Grid::build(&world, auto_resolution(&world)).unwrap()),
+        Box::new(Bvh::build(&world)),
     ];
     for (ray, tmin) in rays {
         let mut s = RayStats::default();
@@ -185,7 +193,8 @@ fn check_scene(prims: &[Prim], cells: [u32; 3], rays: &[(Ray, f32)]) -> Result<(
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 400, ..ProptestConfig::default() })]
+    // GRIDTRACE_PROPTEST_CASES raises the count for a long soak.
+    #![proptest_config(ProptestConfig { cases: soak_cases(400), ..ProptestConfig::default() })]
 
     #[test]
     fn grid_closest_and_any_hit_match_brute_force(
@@ -226,15 +235,7 @@ fn identity_for_line(words: &[String], assignment: u32) -> (usize, usize) {
     let (w, h) = job.args.size;
     let progress = Progress::new(ProgressMode::Quiet, 1);
     let render_with = |accel: &dyn Accelerator| {
-        let tracer = Tracer {
-            world: &scene.world,
-            accel,
-            materials: &scene.materials,
-            lights: &scene.lights,
-            ambient: scene.ambient,
-            background: scene.background,
-            options: job.shading(),
-        };
+        let tracer = Tracer::new(&scene, accel, job.shading());
         let (frame, stats) = render(&scene, &tracer, w, h, &progress);
         (gridtrace::image::to_rgb8(&frame.colors()), stats)
     };

@@ -21,15 +21,7 @@ fn frame_with(
     h: u32,
     options: ShadingOptions,
 ) -> Frame {
-    let tracer = Tracer {
-        world: &scene.world,
-        accel,
-        materials: &scene.materials,
-        lights: &scene.lights,
-        ambient: scene.ambient,
-        background: scene.background,
-        options,
-    };
+    let tracer = Tracer::new(scene, accel, options);
     render(scene, &tracer, w, h, &Progress::new(ProgressMode::Quiet, 1)).0
 }
 

@@ -5,9 +5,11 @@
 //! at all ([`Accelerator::occluded`], for shadow rays). Every implementation
 //! must return exactly what brute force returns; the tests hold them to it.
 
+pub mod bvh;
 pub mod grid;
 mod linear;
 
+pub use bvh::Bvh;
 pub use grid::Grid;
 pub use linear::Linear;
 

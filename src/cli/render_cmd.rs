@@ -168,15 +168,7 @@ pub fn run_render(job: &RenderJob) -> Result<()> {
         Some(g) => g,
         None => &Linear,
     };
-    let tracer = Tracer {
-        world: &scene.world,
-        accel,
-        materials: &scene.materials,
-        lights: &scene.lights,
-        ambient: scene.ambient,
-        background: scene.background,
-        options: job.shading(),
-    };
+    let tracer = Tracer::new(&scene, accel, job.shading());
     let mode = if a.quiet {
         ProgressMode::Quiet
     } else {

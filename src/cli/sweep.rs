@@ -134,15 +134,7 @@ pub fn measure(scene: &Scene, job: &RenderJob, cells: [u32; 3], repeat: u32) -> 
         let t0 = Instant::now();
         let grid = Grid::build(&scene.world, cells)?;
         let build_ms = t0.elapsed().as_secs_f64() * 1e3;
-        let tracer = Tracer {
-            world: &scene.world,
-            accel: &grid,
-            materials: &scene.materials,
-            lights: &scene.lights,
-            ambient: scene.ambient,
-            background: scene.background,
-            options: job.shading(),
-        };
+        let tracer = Tracer::new(scene, &grid, job.shading());
         let t1 = Instant::now();
         let (_, stats) = render(scene, &tracer, w, h, &progress);
         let render_ms = t1.elapsed().as_secs_f64() * 1e3;
@@ -261,11 +253,14 @@ pub fn to_csv(rows: &[SweepRow]) -> String {
     s
 }
 
+/// One plotted quantity of a row.
+type Metric = fn(&SweepRow) -> f64;
+
 /// Three stacked panels sharing a logarithmic resolution axis.
 pub fn to_svg(rows: &[SweepRow], title: &str) -> String {
     let (w, panel_h, left, top) = (720.0, 200.0, 70.0, 40.0);
     let plot_w = w - left - 30.0;
-    let panels: [(&str, fn(&SweepRow) -> f64); 3] = [
+    let panels: [(&str, Metric); 3] = [
         ("time (ms)", SweepRow::total_ms),
         ("intersections per ray", |r| r.intersections_per_ray),
         ("cells traversed per ray", |r| r.cells_per_ray),

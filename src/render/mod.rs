@@ -64,6 +64,25 @@ impl Scene {
     }
 }
 
+impl<'a> Tracer<'a> {
+    /// A tracer for `scene` casting its rays through `accel`.
+    pub fn new(
+        scene: &'a Scene,
+        accel: &'a dyn crate::accel::Accelerator,
+        options: ShadingOptions,
+    ) -> Self {
+        Tracer {
+            world: &scene.world,
+            accel,
+            materials: &scene.materials,
+            lights: &scene.lights,
+            ambient: scene.ambient,
+            background: scene.background,
+            options,
+        }
+    }
+}
+
 /// What one pixel's eye ray found.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Sample {

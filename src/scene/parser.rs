@@ -642,21 +642,7 @@ impl<'a> Parser<'a> {
         let mut children = Vec::with_capacity(n.min(1 << 16));
         while children.len() < n {
             match self.peek() {
-                Some("MaterialIndex") => {
-                    self.pos += 1;
-                    let at = self.pos;
-                    let i = self.int("MaterialIndex")?;
-                    if i < 0 || i as usize >= materials {
-                        return Err(self.error_at(
-                            at,
-                            format!(
-                                "MaterialIndex {i} is out of range: the scene has {materials} materials (0..{})",
-                                materials as i64 - 1
-                            ),
-                        ));
-                    }
-                    self.current_material = Some(i as usize);
-                }
+                Some("MaterialIndex") => self.material_index(materials)?,
                 Some("}") => {
                     return Err(self.error_at(
                         self.pos,
@@ -671,19 +657,31 @@ impl<'a> Parser<'a> {
         }
         // A trailing MaterialIndex is legal: it affects what follows.
         while self.peek() == Some("MaterialIndex") {
-            self.pos += 1;
-            let at = self.pos;
-            let i = self.int("MaterialIndex")?;
-            if i < 0 || i as usize >= materials {
-                return Err(self.error_at(at, format!("MaterialIndex {i} is out of range")));
-            }
-            self.current_material = Some(i as usize);
+            self.material_index(materials)?;
         }
         if self.peek() != Some("}") {
             return Err(self.expected(&format!("`}}` after {n} objects (numObjects)")));
         }
         self.expect("}")?;
         Ok(ObjectDesc::Group(children))
+    }
+
+    /// `MaterialIndex i`: sets the material every following primitive takes.
+    fn material_index(&mut self, materials: usize) -> Result<()> {
+        self.expect("MaterialIndex")?;
+        let at = self.pos;
+        let i = self.int("MaterialIndex")?;
+        if i < 0 || i as usize >= materials {
+            return Err(self.error_at(
+                at,
+                format!(
+                    "MaterialIndex {i} is out of range: the scene has {materials} materials (0..{})",
+                    materials as i64 - 1
+                ),
+            ));
+        }
+        self.current_material = Some(i as usize);
+        Ok(())
     }
 
     fn material_for(&self, at: usize) -> Result<usize> {
