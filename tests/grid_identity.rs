@@ -1,6 +1,7 @@
-//! Correctness is the contract: the grid returns exactly what brute force
-//! returns, on random scenes and rays (property tests) and on every course
-//! command line (whole images, with several grid resolutions).
+//! Correctness is the contract: the grid and the BVH return exactly what
+//! brute force returns, on random scenes and rays (property tests) and on
+//! every course command line (whole images, with several grid resolutions
+//! and the BVH).
 
 mod common;
 
@@ -275,7 +276,32 @@ fn identity_for_line(words: &[String], assignment: u32) -> (usize, usize) {
             words.join(" ")
         );
     }
-    (resolutions.len(), differing)
+    let bvh = Bvh::build(&scene.world);
+    let (img, stats) = render_with(&bvh);
+    let diff = img
+        .chunks(3)
+        .zip(reference.chunks(3))
+        .filter(|(a, b)| a != b)
+        .count();
+    assert_eq!(
+        diff,
+        0,
+        "{}: the BVH differs from brute force in {diff} pixels",
+        words.join(" ")
+    );
+    assert_eq!(
+        stats.non_shadow_rays,
+        ref_stats.non_shadow_rays,
+        "{}: bvh",
+        words.join(" ")
+    );
+    assert_eq!(
+        stats.shadow_rays,
+        ref_stats.shadow_rays,
+        "{}: bvh",
+        words.join(" ")
+    );
+    (resolutions.len() + 1, differing)
 }
 
 fn identity_for_assignment(n: u32) -> usize {

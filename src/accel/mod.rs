@@ -43,3 +43,74 @@ pub trait Accelerator: Sync {
         [0; 3]
     }
 }
+
+/// The accelerators a user can ask for by name (`-accel`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum AccelKind {
+    Linear,
+    Grid,
+    Bvh,
+    /// Chosen from the scene by [`auto_kind`].
+    Auto,
+}
+
+impl std::str::FromStr for AccelKind {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "linear" | "none" | "brute" => Ok(AccelKind::Linear),
+            "grid" => Ok(AccelKind::Grid),
+            "bvh" => Ok(AccelKind::Bvh),
+            "auto" => Ok(AccelKind::Auto),
+            _ => Err(format!(
+                "unknown accelerator `{s}`: use linear, grid, bvh or auto"
+            )),
+        }
+    }
+}
+
+/// Primitive count below which testing everything beats any structure.
+pub const AUTO_LINEAR_BELOW: usize = 8;
+
+/// The rule behind `-accel auto`: brute force for a handful of primitives,
+/// the BVH otherwise (it matched or beat the best uniform grid on every
+/// scene measured; see the README).
+pub fn auto_kind(world: &World) -> AccelKind {
+    if world.bounded_prims().count() < AUTO_LINEAR_BELOW {
+        AccelKind::Linear
+    } else {
+        AccelKind::Bvh
+    }
+}
+
+/// A built accelerator of any kind.
+pub enum Built {
+    Linear(Linear),
+    Grid(Grid),
+    Bvh(Bvh),
+}
+
+impl Built {
+    pub fn as_accel(&self) -> &dyn Accelerator {
+        match self {
+            Built::Linear(a) => a,
+            Built::Grid(a) => a,
+            Built::Bvh(a) => a,
+        }
+    }
+
+    pub fn grid(&self) -> Option<&Grid> {
+        match self {
+            Built::Grid(g) => Some(g),
+            _ => None,
+        }
+    }
+
+    pub fn name(&self) -> &'static str {
+        match self {
+            Built::Linear(_) => "linear",
+            Built::Grid(_) => "grid",
+            Built::Bvh(_) => "bvh",
+        }
+    }
+}

@@ -73,6 +73,11 @@ pub const FLAGS: &[FlagSpec] = &[
         "like -visualize_grid, coloured by objects per cell",
     ),
     flag(
+        "accel",
+        "linear|grid|bvh|auto",
+        "acceleration structure (default: linear, or grid with -grid)",
+    ),
+    flag(
         "no_mailbox",
         "",
         "grid: retest primitives in every cell (to measure what mailboxing saves)",
@@ -119,6 +124,7 @@ pub struct RenderArgs {
     pub visualize_grid: bool,
     pub visualize_grid_count: bool,
     pub mailbox: bool,
+    pub accel: Option<crate::accel::AccelKind>,
     pub threads: Option<usize>,
     pub quiet: bool,
     /// Preview-only flags that were given, reported once as not used.
@@ -141,6 +147,7 @@ impl Default for RenderArgs {
             visualize_grid: false,
             visualize_grid_count: false,
             mailbox: true,
+            accel: None,
             threads: None,
             quiet: false,
             ignored: Vec::new(),
@@ -294,6 +301,13 @@ pub fn parse_render_args(words: &[String]) -> Result<RenderArgs> {
             "visualize_grid" => a.visualize_grid = true,
             "visualize_grid_count" => a.visualize_grid_count = true,
             "no_mailbox" => a.mailbox = false,
+            "accel" => {
+                let v = w.value("accel", "linear, grid, bvh or auto")?;
+                a.accel = Some(
+                    v.parse()
+                        .map_err(|e: String| Error::Usage(format!("-accel: {e}")))?,
+                );
+            }
             "stats" => {}
             "threads" | "j" => {
                 a.threads = Some(w.uint("threads", "a thread count", 1, 1024)? as usize)

@@ -3,7 +3,7 @@
 
 use super::args::{GridSpec, RenderArgs, parse_render_args};
 use crate::accel::grid::{auto_resolution, check_resolution};
-use crate::accel::{Accelerator, Grid, Linear};
+use crate::accel::{AccelKind, Built, Bvh, Grid, Linear, auto_kind};
 use crate::error::{Error, Result};
 use crate::image::{check_output_path, write_image};
 use crate::render::visualize::{GridLook, render_grid};
@@ -99,8 +99,8 @@ pub fn run_demo(words: &[String]) -> Result<()> {
         args.bounces = 5;
         args.weight = args.weight.max(0.01);
     }
-    if args.grid.is_none() {
-        args.grid = Some(GridSpec::Auto);
+    if args.grid.is_none() && args.accel.is_none() {
+        args.accel = Some(AccelKind::Auto);
     }
     let job = RenderJob {
         source: SceneSource::Demo,
@@ -115,20 +115,43 @@ pub fn run_demo(words: &[String]) -> Result<()> {
     Ok(())
 }
 
-/// Without `-grid` the renderer casts by brute force (the course's
-/// `RayCast`), so the statistics keep the course's meaning.
-fn build_grid(spec: Option<GridSpec>, scene: &Scene, mailbox: bool) -> Result<Option<Grid>> {
-    let cells = match spec {
-        None => return Ok(None),
-        Some(GridSpec::Auto) => auto_resolution(&scene.world),
-        Some(GridSpec::Cells(c)) => c,
-    };
-    let grid = Grid::build(&scene.world, cells)?;
-    Ok(Some(if mailbox {
-        grid
-    } else {
-        grid.without_mailbox()
-    }))
+/// Which structure the flags ask for. Without `-accel` or `-grid` the
+/// renderer casts by brute force (the course's `RayCast`), so the
+/// statistics keep the course's meaning; `-grid` alone is the uniform grid.
+pub fn resolve_accel(args: &RenderArgs) -> Result<AccelKind> {
+    match (args.accel, args.grid) {
+        (None, None) => Ok(AccelKind::Linear),
+        (None, Some(_)) | (Some(AccelKind::Grid), _) => Ok(AccelKind::Grid),
+        (Some(k), Some(_)) => Err(Error::Usage(format!(
+            "-grid sets the uniform grid's size; it does not go with -accel {}",
+            format!("{k:?}").to_lowercase()
+        ))),
+        (Some(k), None) => Ok(k),
+    }
+}
+
+/// Builds the accelerator the flags ask for over the scene.
+pub fn build_accel(args: &RenderArgs, scene: &Scene) -> Result<Built> {
+    let mut kind = resolve_accel(args)?;
+    if kind == AccelKind::Auto {
+        kind = auto_kind(&scene.world);
+    }
+    Ok(match kind {
+        AccelKind::Linear | AccelKind::Auto => Built::Linear(Linear),
+        AccelKind::Bvh => Built::Bvh(Bvh::build(&scene.world)),
+        AccelKind::Grid => {
+            let cells = match args.grid {
+                Some(GridSpec::Cells(c)) => c,
+                Some(GridSpec::Auto) | None => auto_resolution(&scene.world),
+            };
+            let grid = Grid::build(&scene.world, cells)?;
+            Built::Grid(if args.mailbox {
+                grid
+            } else {
+                grid.without_mailbox()
+            })
+        }
+    })
 }
 
 pub fn run_render(job: &RenderJob) -> Result<()> {
@@ -139,7 +162,8 @@ pub fn run_render(job: &RenderJob) -> Result<()> {
     if let Some(GridSpec::Cells(cells)) = a.grid {
         check_resolution(cells)?;
     }
-    if (a.visualize_grid || a.visualize_grid_count) && a.grid.is_none() {
+    let kind = resolve_accel(a)?;
+    if (a.visualize_grid || a.visualize_grid_count) && kind != AccelKind::Grid {
         return Err(Error::Usage(
             "-visualize_grid needs a grid: add -grid nx ny nz (or -grid auto)".into(),
         ));
@@ -163,12 +187,8 @@ pub fn run_render(job: &RenderJob) -> Result<()> {
 
     let (width, height) = a.size;
     let start = Instant::now();
-    let grid = build_grid(a.grid, &scene, a.mailbox)?;
-    let accel: &dyn Accelerator = match &grid {
-        Some(g) => g,
-        None => &Linear,
-    };
-    let tracer = Tracer::new(&scene, accel, job.shading());
+    let built = build_accel(a, &scene)?;
+    let tracer = Tracer::new(&scene, built.as_accel(), job.shading());
     let mode = if a.quiet {
         ProgressMode::Quiet
     } else {
@@ -183,7 +203,7 @@ pub fn run_render(job: &RenderJob) -> Result<()> {
     } else {
         None
     };
-    let (frame, stats) = match (visualize, &grid) {
+    let (frame, stats) = match (visualize, built.grid()) {
         (Some(look), Some(g)) => {
             pool.install(|| render_grid(&scene, g, look, width, height, &progress))
         }
@@ -210,7 +230,7 @@ pub fn run_render(job: &RenderJob) -> Result<()> {
             width,
             height,
             scene_bounds: scene.bounds(),
-            grid_cells: accel.grid_cells(),
+            grid_cells: built.as_accel().grid_cells(),
             elapsed,
             stats,
         };

@@ -138,9 +138,11 @@ impl GridWalk {
         {
             return walk;
         }
-        // Which face was crossed to enter: the axis whose slab entry is t0.
+        // Which face was crossed to enter: the axis with the latest slab
+        // entry. Compared among the axes rather than against t0, whose
+        // rounding differs; none if the segment starts inside the box.
         let mut entry_axis = None;
-        let mut best = tmin;
+        let mut latest = f32::NEG_INFINITY;
         for a in 0..3 {
             let d = ray.direction[a];
             if d != 0.0 {
@@ -150,14 +152,14 @@ impl GridWalk {
                     g.bounds.max[a]
                 };
                 let t = (face - ray.origin[a]) / d;
-                if t > best && t <= t0 {
-                    best = t;
+                if t > latest {
+                    latest = t;
                     entry_axis = Some(a);
                 }
             }
         }
         walk.normal = match entry_axis {
-            Some(a) if best == t0 => axis_normal(a, -ray.direction[a].signum()),
+            Some(a) if latest > tmin => axis_normal(a, -ray.direction[a].signum()),
             _ => Vec3::ZERO,
         };
         let start = g.cell_of(ray.at(t0));
