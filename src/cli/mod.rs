@@ -2,6 +2,7 @@
 //! the mapping of every outcome to an exit code (0 success, 2 user error).
 
 pub mod args;
+pub mod bench;
 pub mod contact_sheet;
 pub mod grid_tools;
 mod render_cmd;
@@ -32,6 +33,9 @@ subcommands:
                                            the cells a ray visits (3DDDA), one line each
   sweep -input F -size W H [--from 1 --to 64] [--repeat 3] [--csv F] [--svg F] [render flags]
                                            time, intersections/ray, cells/ray against grid resolution
+  bench --obj MESH.obj --rays FILE.rays [--accel linear|grid|bvh] [--grid auto|NX,NY,NZ]
+        [--query closest|any] [--threads N] [--repeat R]
+                                           trace an embree_bench ray file; key=value figures, mismatches
   contact-sheet --scenes DIR [-output F]   every course command line, tiled into one labelled PNG
 ";
 
@@ -71,6 +75,7 @@ pub fn run(argv: &[String]) -> i32 {
         Some("voxels") => grid_tools::run_voxels(&words[1..]),
         Some("march") => grid_tools::run_march(&words[1..]),
         Some("sweep") => sweep::run_sweep(&words[1..]),
+        Some("bench") => bench::run_bench(&words[1..]),
         Some(_) => {
             args::parse_render_args(words).and_then(|a| run_render(&RenderJob::from_args(a)?))
         }

@@ -218,6 +218,11 @@ impl Grid {
         &self.prims[self.cell_start[i] as usize..self.cell_start[i + 1] as usize]
     }
 
+    /// Bytes the structure takes: the cell table and the references.
+    pub fn memory_bytes(&self) -> usize {
+        self.cell_start.len() * 4 + self.prims.len() * 4 + self.planes.len() * 4
+    }
+
     /// Stored references over all cells (a primitive counts once per cell).
     pub fn reference_count(&self) -> usize {
         self.prims.len()

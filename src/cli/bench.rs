@@ -1,0 +1,477 @@
+//! `gridtrace bench`: trace the rays of a ray file written by
+//! `embree_bench --write-rays` through one of our structures, and report
+//! in embree_bench's `key=value` style, so both tracers are measured on the
+//! same mesh and the very same rays and checked ray for ray.
+//!
+//! Ray file (little-endian): `GTRAYS01`, a u64 slot count, then per slot
+//! 8 f32 (origin, tnear, direction, tfar) and Embree's hit (f32 t, +inf for a
+//! miss; f32 unused; u32 triangle index). A slot with tfar < 0 is padding.
+
+use super::args::normalize_flag;
+use crate::accel::grid::{Grid, auto_resolution};
+use crate::accel::{AccelKind, Accelerator, Built, Bvh, Linear};
+use crate::error::{Error, Result};
+use crate::geometry::{Ray, Triangle};
+use crate::scene::obj::read_obj_file;
+use crate::stats::RayStats;
+use crate::world::World;
+use glam::Vec3;
+use rayon::prelude::*;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// One ray of a ray file with Embree's answer.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BenchRay {
+    pub origin: Vec3,
+    pub tnear: f32,
+    pub direction: Vec3,
+    pub tfar: f32,
+    pub embree_t: f32,
+    pub embree_prim: u32,
+}
+
+const MAGIC: &[u8; 8] = b"GTRAYS01";
+const RECORD: usize = 44;
+
+pub fn read_rays(path: &Path) -> Result<Vec<BenchRay>> {
+    let bytes = std::fs::read(path).map_err(|e| Error::file(path, e))?;
+    if bytes.len() < 16 || &bytes[..8] != MAGIC {
+        return Err(Error::file(path, "not a ray file (no GTRAYS01 header)"));
+    }
+    let n = u64::from_le_bytes(bytes[8..16].try_into().expect("8 bytes")) as usize;
+    let body = &bytes[16..];
+    if n.checked_mul(RECORD) != Some(body.len()) {
+        return Err(Error::file(
+            path,
+            format!(
+                "header says {n} slots but the file holds {} bytes of records",
+                body.len()
+            ),
+        ));
+    }
+    let f =
+        |r: &[u8], i: usize| f32::from_le_bytes(r[4 * i..4 * i + 4].try_into().expect("4 bytes"));
+    Ok(body
+        .chunks_exact(RECORD)
+        .map(|r| BenchRay {
+            origin: Vec3::new(f(r, 0), f(r, 1), f(r, 2)),
+            tnear: f(r, 3),
+            direction: Vec3::new(f(r, 4), f(r, 5), f(r, 6)),
+            tfar: f(r, 7),
+            embree_t: f(r, 8),
+            embree_prim: u32::from_le_bytes(r[40..44].try_into().expect("4 bytes")),
+        })
+        .collect())
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Query {
+    Closest,
+    Any,
+}
+
+struct BenchArgs {
+    obj: PathBuf,
+    rays: PathBuf,
+    accel: AccelKind,
+    grid: Option<[u32; 3]>,
+    query: Query,
+    threads: Option<usize>,
+    repeat: usize,
+}
+
+fn parse(words: &[String]) -> Result<BenchArgs> {
+    let mut obj = None;
+    let mut rays = None;
+    let mut accel = AccelKind::Bvh;
+    let mut grid = None;
+    let mut query = Query::Closest;
+    let mut threads = None;
+    let mut repeat = 5;
+    let mut it = words.iter();
+    while let Some(w) = it.next() {
+        let mut value = |what: &str| {
+            it.next()
+                .cloned()
+                .ok_or_else(|| Error::Usage(format!("{w} expects {what}")))
+        };
+        match normalize_flag(w).as_deref() {
+            Some("obj") => obj = Some(PathBuf::from(value("an .obj file")?)),
+            Some("rays") => rays = Some(PathBuf::from(value("a .rays file")?)),
+            Some("accel") => {
+                accel = value("linear, grid or bvh")?
+                    .parse()
+                    .map_err(|e: String| Error::Usage(format!("--accel: {e}")))?
+            }
+            Some("grid") => {
+                let v = value("auto or NX,NY,NZ")?;
+                grid = if v == "auto" {
+                    None
+                } else {
+                    let parts: Vec<u32> = v.split(',').filter_map(|p| p.parse().ok()).collect();
+                    match parts[..] {
+                        [x, y, z] if x > 0 && y > 0 && z > 0 => Some([x, y, z]),
+                        _ => {
+                            return Err(Error::Usage(format!(
+                                "--grid takes auto or NX,NY,NZ, found `{v}`"
+                            )));
+                        }
+                    }
+                };
+                accel = AccelKind::Grid;
+            }
+            Some("query") => {
+                query = match value("closest or any")?.as_str() {
+                    "closest" => Query::Closest,
+                    "any" => Query::Any,
+                    other => {
+                        return Err(Error::Usage(format!(
+                            "--query takes closest or any, found `{other}`"
+                        )));
+                    }
+                }
+            }
+            Some("threads") => {
+                threads = Some(
+                    value("a count")?
+                        .parse()
+                        .ok()
+                        .filter(|&n: &usize| (1..=1024).contains(&n))
+                        .ok_or_else(|| {
+                            Error::Usage("--threads takes a count from 1 to 1024".into())
+                        })?,
+                )
+            }
+            Some("repeat") => {
+                repeat = value("a count")?
+                    .parse()
+                    .ok()
+                    .filter(|&n: &usize| (1..=1000).contains(&n))
+                    .ok_or_else(|| Error::Usage("--repeat takes a count from 1 to 1000".into()))?
+            }
+            _ => return Err(Error::Usage(format!("bench: unknown argument `{w}`"))),
+        }
+    }
+    Ok(BenchArgs {
+        obj: obj.ok_or_else(|| Error::Usage("bench needs --obj MESH.obj".into()))?,
+        rays: rays.ok_or_else(|| Error::Usage("bench needs --rays FILE.rays".into()))?,
+        accel,
+        grid,
+        query,
+        threads,
+        repeat,
+    })
+}
+
+/// CPU time of the whole process (all threads), in seconds.
+fn process_cpu_seconds() -> f64 {
+    // SAFETY: getrusage only writes the struct it is given.
+    unsafe {
+        let mut u: libc::rusage = std::mem::zeroed();
+        libc::getrusage(libc::RUSAGE_SELF, &mut u);
+        let tv = |t: libc::timeval| t.tv_sec as f64 + t.tv_usec as f64 * 1e-6;
+        tv(u.ru_utime) + tv(u.ru_stime)
+    }
+}
+
+/// Peak resident set size in MiB, from /proc (Linux).
+pub fn peak_rss_mib() -> Option<f64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kb: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb / 1024.0)
+}
+
+fn median(v: &mut [f64]) -> f64 {
+    v.sort_by(f64::total_cmp);
+    let n = v.len();
+    if n % 2 == 1 {
+        v[n / 2]
+    } else {
+        0.5 * (v[n / 2 - 1] + v[n / 2])
+    }
+}
+
+/// Slots traced per task: 4 tiles of 8x8, as embree_bench groups them.
+const CHUNK: usize = 256;
+
+/// Traces every valid slot once; `out[i]` gets the hit t (or +inf).
+fn trace_pass(
+    world: &World,
+    accel: &dyn Accelerator,
+    rays: &[BenchRay],
+    query: Query,
+    out: &mut [f32],
+) {
+    out.par_chunks_mut(CHUNK)
+        .zip(rays.par_chunks(CHUNK))
+        .for_each(|(out, rays)| {
+            let mut stats = RayStats::default();
+            for (o, r) in out.iter_mut().zip(rays) {
+                if r.tfar < 0.0 {
+                    continue;
+                }
+                let ray = Ray::new(r.origin, r.direction);
+                // Embree's interval is closed; ours is open: widen by one step.
+                let (t0, t1) = (r.tnear.next_down(), r.tfar.next_up());
+                *o = match query {
+                    Query::Closest => accel
+                        .intersect(world, &ray, t0, t1, &mut stats)
+                        .map_or(f32::INFINITY, |h| h.t),
+                    Query::Any => {
+                        if accel.occluded(world, &ray, t0, t1, &mut stats) {
+                            0.0
+                        } else {
+                            f32::INFINITY
+                        }
+                    }
+                };
+            }
+        });
+}
+
+/// Rays whose hit/miss differs from Embree's, or (closest hits) whose t
+/// differs by more than 1e-4 relative.
+pub fn mismatches(rays: &[BenchRay], ours: &[f32], query: Query) -> usize {
+    rays.iter()
+        .zip(ours)
+        .filter(|&(r, &t)| {
+            if r.tfar < 0.0 {
+                return false;
+            }
+            let (eh, oh) = (r.embree_t.is_finite(), t.is_finite());
+            if eh != oh {
+                return true;
+            }
+            query == Query::Closest
+                && eh
+                && (t - r.embree_t).abs() > 1e-4 * r.embree_t.abs().max(1e-30)
+        })
+        .count()
+}
+
+fn build(a: &BenchArgs, world: &World) -> Result<Built> {
+    Ok(match a.accel {
+        AccelKind::Linear => Built::Linear(Linear),
+        AccelKind::Grid => Built::Grid(Grid::build(
+            world,
+            a.grid.unwrap_or_else(|| auto_resolution(world)),
+        )?),
+        AccelKind::Bvh | AccelKind::Auto => Built::Bvh(Bvh::build(world)),
+    })
+}
+
+/// Bytes of the structure itself, without the mesh.
+fn structure_bytes(b: &Built) -> usize {
+    match b {
+        Built::Linear(_) => 0,
+        Built::Grid(g) => g.memory_bytes(),
+        Built::Bvh(b) => b.memory_bytes(),
+    }
+}
+
+pub fn run_bench(words: &[String]) -> Result<()> {
+    let a = parse(words)?;
+    let t = Instant::now();
+    let mesh = read_obj_file(&a.obj)?;
+    let mut world = World::default();
+    for tri in &mesh.triangles {
+        let [p0, p1, p2] = tri.map(|i| mesh.positions[i as usize]);
+        world.triangles.push(Triangle::new(p0, p1, p2, false));
+        world.triangle_materials.push(0);
+    }
+    let b = world.bounds();
+    println!(
+        "mesh file={} vertices={} triangles={} load_ms={:.1} bounds={},{},{}:{},{},{}",
+        a.obj.display(),
+        mesh.positions.len(),
+        world.triangles.len(),
+        t.elapsed().as_secs_f64() * 1e3,
+        b.min.x,
+        b.min.y,
+        b.min.z,
+        b.max.x,
+        b.max.y,
+        b.max.z
+    );
+    let rays = read_rays(&a.rays)?;
+    let valid = rays.iter().filter(|r| r.tfar >= 0.0).count();
+    let label = a
+        .rays
+        .file_stem()
+        .and_then(|s| s.to_str())
+        .and_then(|s| s.rsplit('-').next())
+        .unwrap_or("rays")
+        .to_string();
+    println!(
+        "rays file={} slots={} rays={valid}",
+        a.rays.display(),
+        rays.len()
+    );
+
+    // Build: best of 3, one thread (the builds are sequential).
+    let one = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .map_err(|e| Error::Invalid(e.to_string()))?;
+    let mut best: Option<(f64, f64)> = None;
+    let mut built = None;
+    for _ in 0..3 {
+        let (c0, t0) = (process_cpu_seconds(), Instant::now());
+        let s = one.install(|| build(&a, &world))?;
+        let (wall, cpu) = (
+            t0.elapsed().as_secs_f64() * 1e3,
+            (process_cpu_seconds() - c0) * 1e3,
+        );
+        if best.is_none_or(|(w, _)| wall < w) {
+            best = Some((wall, cpu));
+        }
+        built = Some(s);
+    }
+    let built = built.expect("built three times");
+    let (wall, cpu) = best.expect("three builds");
+    let mesh_bytes = world.triangles.len() * std::mem::size_of::<Triangle>();
+    let structure = structure_bytes(&built);
+    let cells = match &built {
+        Built::Grid(g) => {
+            let c = g.geometry().cells;
+            format!(" cells={}x{}x{}", c[0], c[1], c[2])
+        }
+        _ => String::new(),
+    };
+    println!(
+        "build accel={}{cells} threads=1 wall_ms_best={wall:.2} cpu_ms_best={cpu:.2} structure_bytes_per_triangle={:.1} \
+         bytes_per_triangle={:.1}",
+        built.name(),
+        structure as f64 / world.triangles.len().max(1) as f64,
+        (structure + mesh_bytes) as f64 / world.triangles.len().max(1) as f64
+    );
+
+    let all = a
+        .threads
+        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    let thread_counts: Vec<usize> = match a.threads {
+        Some(n) => vec![n],
+        None if all > 1 => vec![1, all],
+        None => vec![1],
+    };
+    let mut out = vec![f32::INFINITY; rays.len()];
+    for &threads in &thread_counts {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .map_err(|e| Error::Invalid(e.to_string()))?;
+        let accel = built.as_accel();
+        pool.install(|| trace_pass(&world, accel, &rays, a.query, &mut out)); // warm-up
+        let (mut walls, mut cpus) = (Vec::new(), Vec::new());
+        for _ in 0..a.repeat {
+            let (c0, t0) = (process_cpu_seconds(), Instant::now());
+            pool.install(|| trace_pass(&world, accel, &rays, a.query, &mut out));
+            walls.push(t0.elapsed().as_secs_f64());
+            cpus.push(process_cpu_seconds() - c0);
+        }
+        let (wall, cpu) = (median(&mut walls), median(&mut cpus));
+        let hits = out.iter().filter(|t| t.is_finite()).count();
+        let sum_t: f64 = out
+            .iter()
+            .filter(|t| t.is_finite())
+            .map(|&t| t as f64)
+            .sum();
+        let n = valid as f64;
+        println!(
+            "trace accel={} rays={label} query={} threads={threads} nrays={valid} hits={hits} sum_t={:.6} \
+             wall_ms_median={:.3} cpu_ms_median={:.3} mrays_wall_median={:.3} mrays_per_core_cpu_median={:.3} \
+             mismatches={}",
+            built.name(),
+            if a.query == Query::Closest {
+                "closest"
+            } else {
+                "any"
+            },
+            if a.query == Query::Closest {
+                sum_t
+            } else {
+                0.0
+            },
+            wall * 1e3,
+            cpu * 1e3,
+            n / wall * 1e-6,
+            n / cpu.max(1e-9) * 1e-6,
+            mismatches(&rays, &out, a.query)
+        );
+    }
+    if let Some(rss) = peak_rss_mib() {
+        println!("memory peak_rss_mib={rss:.1}");
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn record(o: [f32; 3], d: [f32; 3], tfar: f32, t: f32, prim: u32) -> Vec<u8> {
+        let mut v = Vec::new();
+        for x in [o[0], o[1], o[2], 0.0, d[0], d[1], d[2], tfar, t, 0.0] {
+            v.extend_from_slice(&x.to_le_bytes());
+        }
+        v.extend_from_slice(&prim.to_le_bytes());
+        v
+    }
+
+    #[test]
+    fn ray_file_round_trip_and_mismatch_count() {
+        let dir = std::env::temp_dir().join(format!("gridtrace-rays-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("t-primary.rays");
+        let mut bytes = b"GTRAYS01".to_vec();
+        bytes.extend_from_slice(&3u64.to_le_bytes());
+        bytes.extend(record(
+            [0.0, 0.0, 5.0],
+            [0.0, 0.0, -1.0],
+            f32::INFINITY,
+            5.0,
+            0,
+        ));
+        bytes.extend(record(
+            [0.0, 0.0, 5.0],
+            [0.0, 0.0, 1.0],
+            f32::INFINITY,
+            f32::INFINITY,
+            u32::MAX,
+        ));
+        bytes.extend(record(
+            [0.0; 3],
+            [1.0, 0.0, 0.0],
+            -1.0,
+            f32::INFINITY,
+            u32::MAX,
+        ));
+        std::fs::write(&path, &bytes).unwrap();
+        let rays = read_rays(&path).unwrap();
+        assert_eq!(rays.len(), 3);
+        assert_eq!(rays[0].embree_t, 5.0);
+        assert_eq!(rays[2].tfar, -1.0);
+
+        // One triangle at z = 0 under the first ray.
+        let mut world = World::default();
+        world.triangles.push(Triangle::new(
+            Vec3::new(-1.0, -1.0, 0.0),
+            Vec3::new(1.0, -1.0, 0.0),
+            Vec3::new(0.0, 1.0, 0.0),
+            false,
+        ));
+        world.triangle_materials.push(0);
+        let bvh = Bvh::build(&world);
+        let mut out = vec![f32::INFINITY; 3];
+        trace_pass(&world, &bvh, &rays, Query::Closest, &mut out);
+        assert_eq!(out[0], 5.0);
+        assert_eq!(mismatches(&rays, &out, Query::Closest), 0);
+        out[0] = 5.1;
+        assert_eq!(mismatches(&rays, &out, Query::Closest), 1);
+        std::fs::write(&path, &bytes[..20]).unwrap();
+        assert!(read_rays(&path).is_err());
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+}
