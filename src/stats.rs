@@ -62,20 +62,11 @@ pub fn format_block(s: &RenderSummary) -> String {
     out.push_str("RAY TRACING STATISTICS\n");
     let ms = s.elapsed.as_millis();
     let (h, m, sec, milli) = (ms / 3_600_000, ms / 60_000 % 60, ms / 1000 % 60, ms % 1000);
-    field(
-        &mut out,
-        "total time",
-        format!("{h}:{m:02}:{sec:02}.{milli:03}"),
-    );
+    field(&mut out, "total time", format!("{h}:{m:02}:{sec:02}.{milli:03}"));
     field(
         &mut out,
         "num pixels",
-        format!(
-            "{} ({}x{})",
-            s.width as u64 * s.height as u64,
-            s.width,
-            s.height
-        ),
+        format!("{} ({}x{})", s.width as u64 * s.height as u64, s.width, s.height),
     );
     let bounds = match s.scene_bounds {
         Some(b) => format!(
@@ -92,30 +83,14 @@ pub fn format_block(s: &RenderSummary) -> String {
         format!("{} ({nx}x{ny}x{nz})", nx as u64 * ny as u64 * nz as u64),
     );
     let st = &s.stats;
-    field(
-        &mut out,
-        "num non-shadow rays",
-        st.non_shadow_rays.to_string(),
-    );
+    field(&mut out, "num non-shadow rays", st.non_shadow_rays.to_string());
     field(&mut out, "num shadow rays", st.shadow_rays.to_string());
-    field(
-        &mut out,
-        "total intersections",
-        st.intersections.to_string(),
-    );
-    field(
-        &mut out,
-        "total cells traversed",
-        st.cells_traversed.to_string(),
-    );
+    field(&mut out, "total intersections", st.intersections.to_string());
+    field(&mut out, "total cells traversed", st.cells_traversed.to_string());
     let seconds = (s.elapsed.as_secs_f64()).max(0.001);
     let rays = st.rays() as f64;
     let ratio = |a: u64| if rays > 0.0 { a as f64 / rays } else { 0.0 };
-    field(
-        &mut out,
-        "rays per second",
-        format!("{:.1}", rays / seconds),
-    );
+    field(&mut out, "rays per second", format!("{:.1}", rays / seconds));
     let pixels = (s.width as u64 * s.height as u64).max(1) as f64;
     field(&mut out, "rays per pixel", format!("{:.1}", rays / pixels));
     field(

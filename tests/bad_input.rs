@@ -185,11 +185,7 @@ fn bad_input_table() {
         let expected = expected
             .replace("SCENE", scene_path.to_str().unwrap())
             .replace("DIR", dir.to_str().unwrap());
-        assert_eq!(
-            out.status.code(),
-            Some(2),
-            "{name}: exit code; stderr:\n{stderr}"
-        );
+        assert_eq!(out.status.code(), Some(2), "{name}: exit code; stderr:\n{stderr}");
         if std::env::var_os("SHOW_ALL").is_some() && !stderr.contains(&expected) {
             eprintln!("{name}:\n  want {expected}\n  got  {stderr}");
             continue;
@@ -199,11 +195,7 @@ fn bad_input_table() {
             "{name}: expected\n  {expected}\nin stderr:\n  {stderr}"
         );
         assert!(!stderr.contains("panicked"), "{name}: panicked");
-        assert_eq!(
-            stderr.lines().count(),
-            1,
-            "{name}: one message, not {stderr:?}"
-        );
+        assert_eq!(stderr.lines().count(), 1, "{name}: one message, not {stderr:?}");
         let images: Vec<_> = std::fs::read_dir(&dir)
             .unwrap()
             .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())

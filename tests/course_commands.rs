@@ -27,13 +27,8 @@ fn named_outputs(words: &[String]) -> Vec<String> {
 /// reviewed by eye on the contact sheet before being committed; this catches
 /// regressions. `GRIDTRACE_UPDATE_GOLDEN=1` rewrites them instead.
 fn check_golden(n: u32, name: &str, w: u32, h: u32, rgb: &[u8], line: &str) {
-    let stem = Path::new(name)
-        .file_stem()
-        .unwrap()
-        .to_string_lossy()
-        .into_owned();
-    let golden = Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join(format!("tests/golden/assignment{n}/{stem}.png"));
+    let stem = Path::new(name).file_stem().unwrap().to_string_lossy().into_owned();
+    let golden = Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("tests/golden/assignment{n}/{stem}.png"));
     if std::env::var_os("GRIDTRACE_UPDATE_GOLDEN").is_some() {
         std::fs::create_dir_all(golden.parent().unwrap()).unwrap();
         image::RgbImage::from_raw(w, h, rgb.to_vec())
@@ -56,13 +51,7 @@ fn check_golden(n: u32, name: &str, w: u32, h: u32, rgb: &[u8], line: &str) {
     );
     let cmp = compare_rgb(rgb, expected.as_raw());
     if !cmp.within_tolerance() {
-        let diff = write_diff(
-            &format!("assignment{n}-{stem}"),
-            w,
-            h,
-            rgb,
-            expected.as_raw(),
-        );
+        let diff = write_diff(&format!("assignment{n}-{stem}"), w, h, rgb, expected.as_raw());
         panic!(
             "`{line}`: {name} differs from {}: {} of {} pixels off by more than {CHANNEL_TOLERANCE} levels, \
              mean difference {:.3} levels; diff image written to {}",
@@ -160,21 +149,13 @@ fn every_course_scene_parses() {
         let mut files: Vec<_> = std::fs::read_dir(&dir)
             .unwrap()
             .map(|e| e.unwrap().path())
-            .filter(|p| {
-                p.extension().is_some_and(|e| e == "txt")
-                    && p.file_name().unwrap() != "COMMANDS.txt"
-            })
+            .filter(|p| p.extension().is_some_and(|e| e == "txt") && p.file_name().unwrap() != "COMMANDS.txt")
             .collect();
         files.sort();
         for f in files {
             let desc = gridtrace::scene::parse_scene_file(&f).unwrap_or_else(|e| panic!("{e}"));
-            let scene = gridtrace::render::Scene::from_desc(desc)
-                .unwrap_or_else(|e| panic!("{}: {e}", f.display()));
-            assert!(
-                scene.world.primitive_count() > 0,
-                "{}: no primitives",
-                f.display()
-            );
+            let scene = gridtrace::render::Scene::from_desc(desc).unwrap_or_else(|e| panic!("{}: {e}", f.display()));
+            assert!(scene.world.primitive_count() > 0, "{}: no primitives", f.display());
             count += 1;
         }
     }

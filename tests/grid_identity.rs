@@ -62,11 +62,7 @@ fn flat_prim() -> impl Strategy<Value = Prim> {
             let c = Vec3::new(c.x, c.y, 0.5);
             Prim::Triangle(c, c + Vec3::X, c + Vec3::Y)
         }
-        Prim::Plane(n, o) => Prim::Triangle(
-            Vec3::new(o, 0.0, 0.5),
-            Vec3::new(n.x, n.y, 0.5),
-            Vec3::new(0.0, o, 0.5),
-        ),
+        Prim::Plane(n, o) => Prim::Triangle(Vec3::new(o, 0.0, 0.5), Vec3::new(n.x, n.y, 0.5), Vec3::new(0.0, o, 0.5)),
     })
 }
 
@@ -75,10 +71,7 @@ fn build_world(prims: &[Prim]) -> World {
     for p in prims {
         match *p {
             Prim::Sphere(c, r) => {
-                w.spheres.push(Sphere {
-                    center: c,
-                    radius: r,
-                });
+                w.spheres.push(Sphere { center: c, radius: r });
                 w.sphere_materials.push(0);
             }
             Prim::Triangle(a, b, c) => {
@@ -86,9 +79,7 @@ fn build_world(prims: &[Prim]) -> World {
                 w.triangle_materials.push(0);
             }
             Prim::Ellipsoid(c, r, scale, angle) => {
-                let m = Affine3A::from_translation(c)
-                    * Affine3A::from_rotation_y(angle)
-                    * Affine3A::from_scale(scale);
+                let m = Affine3A::from_translation(c) * Affine3A::from_rotation_y(angle) * Affine3A::from_scale(scale);
                 w.ellipsoids.push(Ellipsoid::new(
                     Sphere {
                         center: Vec3::ZERO,
@@ -126,8 +117,7 @@ fn direction() -> impl Strategy<Value = Vec3> {
 }
 
 fn ray() -> impl Strategy<Value = (Ray, f32)> {
-    let origin =
-        (point(), prop::bool::weighted(0.3)).prop_map(|(p, far)| if far { p * 3.0 } else { p });
+    let origin = (point(), prop::bool::weighted(0.3)).prop_map(|(p, far)| if far { p * 3.0 } else { p });
     let tmin = prop_oneof![Just(0.0f32), Just(f32::NEG_INFINITY), Just(1e-3f32)];
     (origin, direction(), tmin).prop_map(|(o, d, tmin)| (Ray::new(o, d), tmin))
 }
@@ -169,8 +159,7 @@ fn check_scene(prims: &[Prim], cells: [u32; 3], rays: &[(Ray, f32)]) -> Result<(
                     // A different primitive is only acceptable as an exact tie.
                     if e.prim != g.prim {
                         let mut s2 = RayStats::default();
-                        let t_other =
-                            world.intersect_prim(e.prim, ray, *tmin, f32::INFINITY, &mut s2);
+                        let t_other = world.intersect_prim(e.prim, ray, *tmin, f32::INFINITY, &mut s2);
                         prop_assert_eq!(t_other, Some(g.t), "primitive differs without a tie");
                     }
                 }
@@ -224,11 +213,7 @@ proptest! {
 fn identity_for_line(words: &[String], assignment: u32) -> (usize, usize) {
     let mut args = parse_render_args(words).unwrap();
     let input = args.input.clone().unwrap();
-    args.input = Some(
-        scenes_dir()
-            .join(format!("assignment{assignment}"))
-            .join(input),
-    );
+    args.input = Some(scenes_dir().join(format!("assignment{assignment}")).join(input));
     let course_grid = args.grid;
     args.grid = None;
     let job = RenderJob::from_args(args).unwrap();
@@ -241,8 +226,7 @@ fn identity_for_line(words: &[String], assignment: u32) -> (usize, usize) {
         (gridtrace::image::to_rgb8(&frame.colors()), stats)
     };
     let (reference, ref_stats) = render_with(&Linear);
-    let mut resolutions: BTreeSet<[u32; 3]> =
-        [[10, 10, 10], [1, 1, 1], [17, 3, 29]].into_iter().collect();
+    let mut resolutions: BTreeSet<[u32; 3]> = [[10, 10, 10], [1, 1, 1], [17, 3, 29]].into_iter().collect();
     resolutions.insert(auto_resolution(&scene.world));
     if let Some(GridSpec::Cells(c)) = course_grid {
         resolutions.insert(c);
@@ -251,11 +235,7 @@ fn identity_for_line(words: &[String], assignment: u32) -> (usize, usize) {
     for cells in &resolutions {
         let grid = Grid::build(&scene.world, *cells).unwrap();
         let (img, stats) = render_with(&grid);
-        let diff = img
-            .chunks(3)
-            .zip(reference.chunks(3))
-            .filter(|(a, b)| a != b)
-            .count();
+        let diff = img.chunks(3).zip(reference.chunks(3)).filter(|(a, b)| a != b).count();
         differing += diff;
         assert_eq!(
             diff,
@@ -278,11 +258,7 @@ fn identity_for_line(words: &[String], assignment: u32) -> (usize, usize) {
     }
     let bvh = Bvh::build(&scene.world);
     let (img, stats) = render_with(&bvh);
-    let diff = img
-        .chunks(3)
-        .zip(reference.chunks(3))
-        .filter(|(a, b)| a != b)
-        .count();
+    let diff = img.chunks(3).zip(reference.chunks(3)).filter(|(a, b)| a != b).count();
     assert_eq!(
         diff,
         0,
@@ -295,12 +271,7 @@ fn identity_for_line(words: &[String], assignment: u32) -> (usize, usize) {
         "{}: bvh",
         words.join(" ")
     );
-    assert_eq!(
-        stats.shadow_rays,
-        ref_stats.shadow_rays,
-        "{}: bvh",
-        words.join(" ")
-    );
+    assert_eq!(stats.shadow_rays, ref_stats.shadow_rays, "{}: bvh", words.join(" "));
     (resolutions.len() + 1, differing)
 }
 
@@ -314,9 +285,7 @@ fn identity_for_assignment(n: u32) -> usize {
         // Lines that differ only in output names or preview flags render the same picture.
         let key: Vec<String> = words
             .iter()
-            .filter(|w| {
-                !w.ends_with(".tga") && !["-gui", "-gouraud", "-stats"].contains(&w.as_str())
-            })
+            .filter(|w| !w.ends_with(".tga") && !["-gui", "-gouraud", "-stats"].contains(&w.as_str()))
             .filter(|w| *w != "-grid")
             .cloned()
             .collect();

@@ -4,9 +4,7 @@
 //! same bytes for any thread count.
 
 use gridtrace::accel::{Accelerator, Grid, Linear};
-use gridtrace::render::{
-    Frame, Progress, ProgressMode, Scene, ShadingOptions, Tracer, pixel_to_plane, render,
-};
+use gridtrace::render::{Frame, Progress, ProgressMode, Scene, ShadingOptions, Tracer, pixel_to_plane, render};
 use gridtrace::scene::parse_scene;
 use std::path::Path;
 
@@ -14,13 +12,7 @@ fn scene(text: &str) -> Scene {
     Scene::from_desc(parse_scene(text, Path::new("analytic.txt")).unwrap()).unwrap()
 }
 
-fn frame_with(
-    scene: &Scene,
-    accel: &dyn Accelerator,
-    w: u32,
-    h: u32,
-    options: ShadingOptions,
-) -> Frame {
+fn frame_with(scene: &Scene, accel: &dyn Accelerator, w: u32, h: u32, options: ShadingOptions) -> Frame {
     let tracer = Tracer::new(scene, accel, options);
     render(scene, &tracer, w, h, &Progress::new(ProgressMode::Quiet, 1)).0
 }
@@ -50,11 +42,7 @@ fn orthographic_sphere_mask_depth_and_normals() {
             let sample = f.samples[(row * w + i) as usize];
             if r2 < 0.98 {
                 // No lights: ambient forced to 1, so the flat diffuse colour.
-                assert_eq!(
-                    sample.color,
-                    glam::Vec3::new(1.0, 0.0, 0.0),
-                    "pixel {i},{j}"
-                );
+                assert_eq!(sample.color, glam::Vec3::new(1.0, 0.0, 0.0), "pixel {i},{j}");
                 let z = (1.0 - r2).sqrt();
                 let t = sample.t.expect("hit");
                 assert!((t - (10.0 - z)).abs() < 1e-4, "depth at {i},{j}: {t}");
@@ -64,11 +52,7 @@ fn orthographic_sphere_mask_depth_and_normals() {
                     "normal at {i},{j}: {n:?}"
                 );
             } else if r2 > 1.02 {
-                assert_eq!(
-                    sample.color,
-                    glam::Vec3::new(0.0, 0.0, 1.0),
-                    "pixel {i},{j}"
-                );
+                assert_eq!(sample.color, glam::Vec3::new(0.0, 0.0, 1.0), "pixel {i},{j}");
                 assert_eq!(sample.t, None);
             }
         }
@@ -112,10 +96,7 @@ Group { numObjects 1 MaterialIndex 0 Plane { normal 0 1 0 offset -1 } }
             // The ray through the pixel centre at height y hits the floor at t = |d| / |y|.
             let (_, y) = pixel_to_plane(10, 19 - row, 20, 20);
             let d = glam::Vec3::new((10.5 - 10.0) / 20.0 * 2.0, 2.0 * y, -1.0);
-            assert!(
-                (t - d.length() / (2.0 * y).abs()).abs() < 1e-3,
-                "row {row}: {t}"
-            );
+            assert!((t - d.length() / (2.0 * y).abs()).abs() < 1e-3, "row {row}: {t}");
         }
     }
 }
@@ -128,9 +109,7 @@ Lights { numLights 1 DirectionalLight { direction -0.5 -0.5 -1 color 1 1 1 } }
 Background { color 0 0 0 ambientLight 0.1 0.1 0.1 }
 Materials { numMaterials 1 PhongMaterial { diffuseColor 1 1 1 specularColor 1 1 1 exponent 20 } }
 ";
-    let plain = format!(
-        "{lit} Group {{ numObjects 1 MaterialIndex 0 Sphere {{ center 1 0.5 0 radius 2 }} }}"
-    );
+    let plain = format!("{lit} Group {{ numObjects 1 MaterialIndex 0 Sphere {{ center 1 0.5 0 radius 2 }} }}");
     let transformed = format!(
         "{lit} Group {{ numObjects 1 MaterialIndex 0 Transform {{ Translate 1 0.5 0 YRotate 30 UniformScale 2 \
          Sphere {{ center 0 0 0 radius 1 }} }} }}"
@@ -146,34 +125,17 @@ Materials { numMaterials 1 PhongMaterial { diffuseColor 1 1 1 specularColor 1 1 
         let b = frame(&scene(other), 48, 48);
         let bytes = |f: &Frame| gridtrace::image::to_rgb8(&f.colors());
         let (ba, bb) = (bytes(&a), bytes(&b));
-        let worst = ba
-            .iter()
-            .zip(&bb)
-            .map(|(x, y)| x.abs_diff(*y))
-            .max()
-            .unwrap();
-        assert!(
-            worst <= 1,
-            "transformed sphere differs by up to {worst} levels"
-        );
+        let worst = ba.iter().zip(&bb).map(|(x, y)| x.abs_diff(*y)).max().unwrap();
+        assert!(worst <= 1, "transformed sphere differs by up to {worst} levels");
     }
 }
 
 #[test]
 fn same_bytes_for_any_thread_count() {
-    let text =
-        std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/demo.txt"))
-            .unwrap();
-    let mesh = std::fs::read_to_string(
-        Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/demo_torus.obj"),
-    )
-    .unwrap();
-    let desc = gridtrace::scene::parse_scene_with_meshes(
-        &text,
-        Path::new("demo.txt"),
-        &[("demo_torus.obj", &mesh)],
-    )
-    .unwrap();
+    let text = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/demo.txt")).unwrap();
+    let mesh = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/demo_torus.obj")).unwrap();
+    let desc =
+        gridtrace::scene::parse_scene_with_meshes(&text, Path::new("demo.txt"), &[("demo_torus.obj", &mesh)]).unwrap();
     let s = Scene::from_desc(desc).unwrap();
     let grid = Grid::build(&s.world, [12, 6, 9]).unwrap();
     let options = ShadingOptions {
@@ -182,10 +144,7 @@ fn same_bytes_for_any_thread_count() {
         ..ShadingOptions::default()
     };
     let run = |threads: usize| {
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .unwrap();
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
         let f = pool.install(|| frame_with(&s, &grid, 96, 72, options));
         gridtrace::image::to_rgb8(&f.colors())
     };

@@ -12,14 +12,7 @@ use crate::world::{Hit, World};
 pub struct Linear;
 
 impl Accelerator for Linear {
-    fn intersect(
-        &self,
-        world: &World,
-        ray: &Ray,
-        tmin: f32,
-        tmax: f32,
-        stats: &mut RayStats,
-    ) -> Option<Hit> {
+    fn intersect(&self, world: &World, ray: &Ray, tmin: f32, tmax: f32, stats: &mut RayStats) -> Option<Hit> {
         let mut best: Option<Hit> = None;
         let mut t_best = tmax;
         for p in world.bounded_prims().chain(world.plane_prims()) {
@@ -31,14 +24,7 @@ impl Accelerator for Linear {
         best
     }
 
-    fn occluded(
-        &self,
-        world: &World,
-        ray: &Ray,
-        tmin: f32,
-        tmax: f32,
-        stats: &mut RayStats,
-    ) -> bool {
+    fn occluded(&self, world: &World, ray: &Ray, tmin: f32, tmax: f32, stats: &mut RayStats) -> bool {
         world
             .bounded_prims()
             .chain(world.plane_prims())

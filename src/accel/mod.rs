@@ -19,24 +19,10 @@ use crate::world::{Hit, World};
 
 pub trait Accelerator: Sync {
     /// Closest hit with `tmin < t < tmax`.
-    fn intersect(
-        &self,
-        world: &World,
-        ray: &Ray,
-        tmin: f32,
-        tmax: f32,
-        stats: &mut RayStats,
-    ) -> Option<Hit>;
+    fn intersect(&self, world: &World, ray: &Ray, tmin: f32, tmax: f32, stats: &mut RayStats) -> Option<Hit>;
 
     /// Whether any primitive is hit with `tmin < t < tmax`; may stop early.
-    fn occluded(
-        &self,
-        world: &World,
-        ray: &Ray,
-        tmin: f32,
-        tmax: f32,
-        stats: &mut RayStats,
-    ) -> bool;
+    fn occluded(&self, world: &World, ray: &Ray, tmin: f32, tmax: f32, stats: &mut RayStats) -> bool;
 
     /// Grid resolution for the statistics block; zeros when not a grid.
     fn grid_cells(&self) -> [u32; 3] {
@@ -62,9 +48,7 @@ impl std::str::FromStr for AccelKind {
             "grid" => Ok(AccelKind::Grid),
             "bvh" => Ok(AccelKind::Bvh),
             "auto" => Ok(AccelKind::Auto),
-            _ => Err(format!(
-                "unknown accelerator `{s}`: use linear, grid, bvh or auto"
-            )),
+            _ => Err(format!("unknown accelerator `{s}`: use linear, grid, bvh or auto")),
         }
     }
 }

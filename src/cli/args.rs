@@ -35,11 +35,7 @@ pub const FLAGS: &[FlagSpec] = &[
         "<t0> <t1> <file>",
         "depth image: t <= t0 white, t >= t1 and misses black",
     ),
-    flag(
-        "normals",
-        "<file>",
-        "normal image: |nx| |ny| |nz| as RGB, misses black",
-    ),
+    flag("normals", "<file>", "normal image: |nx| |ny| |nz| as RGB, misses black"),
     flag("shade_back", "", "light back faces with the flipped normal"),
     flag(
         "shadows",
@@ -62,11 +58,7 @@ pub const FLAGS: &[FlagSpec] = &[
         "<nx> <ny> <nz> | auto",
         "trace through a uniform grid of that many cells",
     ),
-    flag(
-        "visualize_grid",
-        "",
-        "render the grid's occupied cells as opaque cubes",
-    ),
+    flag("visualize_grid", "", "render the grid's occupied cells as opaque cubes"),
     flag(
         "visualize_grid_count",
         "",
@@ -176,9 +168,7 @@ fn edit_distance(a: &str, b: &str) -> usize {
     for (i, ca) in a.chars().enumerate() {
         let mut cur = vec![i + 1; b.len() + 1];
         for (j, &cb) in b.iter().enumerate() {
-            cur[j + 1] = (prev[j] + (ca != cb) as usize)
-                .min(prev[j + 1] + 1)
-                .min(cur[j] + 1);
+            cur[j + 1] = (prev[j] + (ca != cb) as usize).min(prev[j + 1] + 1).min(cur[j] + 1);
         }
         prev = cur;
     }
@@ -220,9 +210,7 @@ impl Words<'_> {
         let w = self.value(flag, what)?;
         match w.parse::<f32>() {
             Ok(v) if v.is_finite() => Ok(v),
-            _ => Err(Error::Usage(format!(
-                "-{flag} expects {what} (a number), found `{w}`"
-            ))),
+            _ => Err(Error::Usage(format!("-{flag} expects {what} (a number), found `{w}`"))),
         }
     }
 
@@ -266,9 +254,7 @@ pub fn parse_render_args(words: &[String]) -> Result<RenderArgs> {
                 let t0 = w.float("depth", "t0, t1 and a file")?;
                 let t1 = w.float("depth", "t1 and a file")?;
                 if t1 == t0 {
-                    return Err(Error::Usage(format!(
-                        "-depth: t0 and t1 must differ, both are {t0}"
-                    )));
+                    return Err(Error::Usage(format!("-depth: t0 and t1 must differ, both are {t0}")));
                 }
                 let file = w.path("depth", "a file after t0 and t1")?;
                 a.depth = Some((t0, t1, file));
@@ -281,9 +267,7 @@ pub fn parse_render_args(words: &[String]) -> Result<RenderArgs> {
             "weight" => {
                 let v = w.float("weight", "a weight")?;
                 if v < 0.0 {
-                    return Err(Error::Usage(format!(
-                        "-weight must not be negative, found {v}"
-                    )));
+                    return Err(Error::Usage(format!("-weight must not be negative, found {v}")));
                 }
                 a.weight = v;
             }
@@ -303,15 +287,10 @@ pub fn parse_render_args(words: &[String]) -> Result<RenderArgs> {
             "no_mailbox" => a.mailbox = false,
             "accel" => {
                 let v = w.value("accel", "linear, grid, bvh or auto")?;
-                a.accel = Some(
-                    v.parse()
-                        .map_err(|e: String| Error::Usage(format!("-accel: {e}")))?,
-                );
+                a.accel = Some(v.parse().map_err(|e: String| Error::Usage(format!("-accel: {e}")))?);
             }
             "stats" => {}
-            "threads" | "j" => {
-                a.threads = Some(w.uint("threads", "a thread count", 1, 1024)? as usize)
-            }
+            "threads" | "j" => a.threads = Some(w.uint("threads", "a thread count", 1, 1024)? as usize),
             "quiet" | "q" => a.quiet = true,
             "gui" | "gouraud" => a.ignored.push(format!("-{name}")),
             "tessellation" => {
@@ -400,10 +379,7 @@ mod tests {
             err("-grid 10 0 10"),
             "-grid: ny must be between 1 and 4294967295, found 0"
         );
-        assert_eq!(
-            err("-weight x"),
-            "-weight expects a weight (a number), found `x`"
-        );
+        assert_eq!(err("-weight x"), "-weight expects a weight (a number), found `x`");
         assert_eq!(
             err("-output"),
             "-output expects an image file, found the end of the command line"

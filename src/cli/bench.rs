@@ -50,8 +50,7 @@ pub fn read_rays(path: &Path) -> Result<Vec<BenchRay>> {
             ),
         ));
     }
-    let f =
-        |r: &[u8], i: usize| f32::from_le_bytes(r[4 * i..4 * i + 4].try_into().expect("4 bytes"));
+    let f = |r: &[u8], i: usize| f32::from_le_bytes(r[4 * i..4 * i + 4].try_into().expect("4 bytes"));
     Ok(body
         .chunks_exact(RECORD)
         .map(|r| BenchRay {
@@ -113,9 +112,7 @@ fn parse(words: &[String]) -> Result<BenchArgs> {
                     match parts[..] {
                         [x, y, z] if x > 0 && y > 0 && z > 0 => Some([x, y, z]),
                         _ => {
-                            return Err(Error::Usage(format!(
-                                "--grid takes auto or NX,NY,NZ, found `{v}`"
-                            )));
+                            return Err(Error::Usage(format!("--grid takes auto or NX,NY,NZ, found `{v}`")));
                         }
                     }
                 };
@@ -126,9 +123,7 @@ fn parse(words: &[String]) -> Result<BenchArgs> {
                     "closest" => Query::Closest,
                     "any" => Query::Any,
                     other => {
-                        return Err(Error::Usage(format!(
-                            "--query takes closest or any, found `{other}`"
-                        )));
+                        return Err(Error::Usage(format!("--query takes closest or any, found `{other}`")));
                     }
                 }
             }
@@ -138,9 +133,7 @@ fn parse(words: &[String]) -> Result<BenchArgs> {
                         .parse()
                         .ok()
                         .filter(|&n: &usize| (1..=1024).contains(&n))
-                        .ok_or_else(|| {
-                            Error::Usage("--threads takes a count from 1 to 1024".into())
-                        })?,
+                        .ok_or_else(|| Error::Usage("--threads takes a count from 1 to 1024".into()))?,
                 )
             }
             Some("repeat") => {
@@ -197,16 +190,10 @@ fn median(v: &mut [f64]) -> f64 {
 const CHUNK: usize = 256;
 
 /// Traces every valid slot once; `out[i]` gets the hit t (or +inf).
-fn trace_pass(
-    world: &World,
-    accel: &dyn Accelerator,
-    rays: &[BenchRay],
-    query: Query,
-    out: &mut [f32],
-) {
+fn trace_pass(world: &World, accel: &dyn Accelerator, rays: &[BenchRay], query: Query, out: &mut [f32]) -> RayStats {
     out.par_chunks_mut(CHUNK)
         .zip(rays.par_chunks(CHUNK))
-        .for_each(|(out, rays)| {
+        .map(|(out, rays)| {
             let mut stats = RayStats::default();
             for (o, r) in out.iter_mut().zip(rays) {
                 if r.tfar < 0.0 {
@@ -228,7 +215,12 @@ fn trace_pass(
                     }
                 };
             }
-        });
+            stats
+        })
+        .reduce(RayStats::default, |mut a, b| {
+            a.merge(&b);
+            a
+        })
 }
 
 /// Rays whose hit/miss differs from Embree's, or (closest hits) whose t
@@ -244,9 +236,7 @@ pub fn mismatches(rays: &[BenchRay], ours: &[f32], query: Query) -> usize {
             if eh != oh {
                 return true;
             }
-            query == Query::Closest
-                && eh
-                && (t - r.embree_t).abs() > 1e-4 * r.embree_t.abs().max(1e-30)
+            query == Query::Closest && eh && (t - r.embree_t).abs() > 1e-4 * r.embree_t.abs().max(1e-30)
         })
         .count()
 }
@@ -254,10 +244,7 @@ pub fn mismatches(rays: &[BenchRay], ours: &[f32], query: Query) -> usize {
 fn build(a: &BenchArgs, world: &World) -> Result<Built> {
     Ok(match a.accel {
         AccelKind::Linear => Built::Linear(Linear),
-        AccelKind::Grid => Built::Grid(Grid::build(
-            world,
-            a.grid.unwrap_or_else(|| auto_resolution(world)),
-        )?),
+        AccelKind::Grid => Built::Grid(Grid::build(world, a.grid.unwrap_or_else(|| auto_resolution(world)))?),
         AccelKind::Bvh | AccelKind::Auto => Built::Bvh(Bvh::build(world)),
     })
 }
@@ -304,11 +291,7 @@ pub fn run_bench(words: &[String]) -> Result<()> {
         .and_then(|s| s.rsplit('-').next())
         .unwrap_or("rays")
         .to_string();
-    println!(
-        "rays file={} slots={} rays={valid}",
-        a.rays.display(),
-        rays.len()
-    );
+    println!("rays file={} slots={} rays={valid}", a.rays.display(), rays.len());
 
     // Build: best of 3, one thread (the builds are sequential).
     let one = rayon::ThreadPoolBuilder::new()
@@ -320,10 +303,7 @@ pub fn run_bench(words: &[String]) -> Result<()> {
     for _ in 0..3 {
         let (c0, t0) = (process_cpu_seconds(), Instant::now());
         let s = one.install(|| build(&a, &world))?;
-        let (wall, cpu) = (
-            t0.elapsed().as_secs_f64() * 1e3,
-            (process_cpu_seconds() - c0) * 1e3,
-        );
+        let (wall, cpu) = (t0.elapsed().as_secs_f64() * 1e3, (process_cpu_seconds() - c0) * 1e3);
         if best.is_none_or(|(w, _)| wall < w) {
             best = Some((wall, cpu));
         }
@@ -363,7 +343,7 @@ pub fn run_bench(words: &[String]) -> Result<()> {
             .build()
             .map_err(|e| Error::Invalid(e.to_string()))?;
         let accel = built.as_accel();
-        pool.install(|| trace_pass(&world, accel, &rays, a.query, &mut out)); // warm-up
+        let counted = pool.install(|| trace_pass(&world, accel, &rays, a.query, &mut out)); // warm-up
         let (mut walls, mut cpus) = (Vec::new(), Vec::new());
         for _ in 0..a.repeat {
             let (c0, t0) = (process_cpu_seconds(), Instant::now());
@@ -373,32 +353,22 @@ pub fn run_bench(words: &[String]) -> Result<()> {
         }
         let (wall, cpu) = (median(&mut walls), median(&mut cpus));
         let hits = out.iter().filter(|t| t.is_finite()).count();
-        let sum_t: f64 = out
-            .iter()
-            .filter(|t| t.is_finite())
-            .map(|&t| t as f64)
-            .sum();
+        let sum_t: f64 = out.iter().filter(|t| t.is_finite()).map(|&t| t as f64).sum();
         let n = valid as f64;
         println!(
             "trace accel={} rays={label} query={} threads={threads} nrays={valid} hits={hits} sum_t={:.6} \
              wall_ms_median={:.3} cpu_ms_median={:.3} mrays_wall_median={:.3} mrays_per_core_cpu_median={:.3} \
-             mismatches={}",
+             mismatches={} isect_per_ray={:.2} cells_per_ray={:.2}",
             built.name(),
-            if a.query == Query::Closest {
-                "closest"
-            } else {
-                "any"
-            },
-            if a.query == Query::Closest {
-                sum_t
-            } else {
-                0.0
-            },
+            if a.query == Query::Closest { "closest" } else { "any" },
+            if a.query == Query::Closest { sum_t } else { 0.0 },
             wall * 1e3,
             cpu * 1e3,
             n / wall * 1e-6,
             n / cpu.max(1e-9) * 1e-6,
-            mismatches(&rays, &out, a.query)
+            mismatches(&rays, &out, a.query),
+            counted.intersections as f64 / n.max(1.0),
+            counted.cells_traversed as f64 / n.max(1.0)
         );
     }
     if let Some(rss) = peak_rss_mib() {
@@ -427,13 +397,7 @@ mod tests {
         let path = dir.join("t-primary.rays");
         let mut bytes = b"GTRAYS01".to_vec();
         bytes.extend_from_slice(&3u64.to_le_bytes());
-        bytes.extend(record(
-            [0.0, 0.0, 5.0],
-            [0.0, 0.0, -1.0],
-            f32::INFINITY,
-            5.0,
-            0,
-        ));
+        bytes.extend(record([0.0, 0.0, 5.0], [0.0, 0.0, -1.0], f32::INFINITY, 5.0, 0));
         bytes.extend(record(
             [0.0, 0.0, 5.0],
             [0.0, 0.0, 1.0],
@@ -441,13 +405,7 @@ mod tests {
             f32::INFINITY,
             u32::MAX,
         ));
-        bytes.extend(record(
-            [0.0; 3],
-            [1.0, 0.0, 0.0],
-            -1.0,
-            f32::INFINITY,
-            u32::MAX,
-        ));
+        bytes.extend(record([0.0; 3], [1.0, 0.0, 0.0], -1.0, f32::INFINITY, u32::MAX));
         std::fs::write(&path, &bytes).unwrap();
         let rays = read_rays(&path).unwrap();
         assert_eq!(rays.len(), 3);

@@ -54,15 +54,11 @@ fn parse(words: &[String]) -> Result<SheetArgs> {
                     .ok_or_else(|| Error::Usage("--columns takes a count from 1 to 100".into()))?
             }
             _ => {
-                return Err(Error::Usage(format!(
-                    "contact-sheet: unknown argument `{w}`"
-                )));
+                return Err(Error::Usage(format!("contact-sheet: unknown argument `{w}`")));
             }
         }
     }
-    a.scenes = scenes.ok_or_else(|| {
-        Error::Usage("contact-sheet needs --scenes DIR (the course's scenes/)".into())
-    })?;
+    a.scenes = scenes.ok_or_else(|| Error::Usage("contact-sheet needs --scenes DIR (the course's scenes/)".into()))?;
     Ok(a)
 }
 
@@ -78,9 +74,7 @@ pub fn render_course(scenes: &Path, dir: &Path) -> Result<Vec<(String, PathBuf)>
         for line in text.lines().filter(|l| l.starts_with("raytracer ")) {
             let words: Vec<String> = line.split_whitespace().skip(1).map(String::from).collect();
             let mut args = parse_render_args(&words)?;
-            args.input = args
-                .input
-                .map(|i| scenes.join(format!("assignment{n}")).join(i));
+            args.input = args.input.map(|i| scenes.join(format!("assignment{n}")).join(i));
             args.quiet = true;
             let mut named = Vec::new();
             let mut redirect = |p: &mut PathBuf| {
@@ -162,10 +156,7 @@ pub fn run_contact_sheet(words: &[String]) -> Result<()> {
     for (k, (label, path)) in images.iter().enumerate() {
         let (w, h, rgb) = read_rgb8(path)?;
         let (tw, th, t) = thumbnail(w, h, &rgb, a.thumb);
-        let (ox, oy) = (
-            (k as u32 % cols) * cell_w + 2,
-            (k as u32 / cols) * cell_h + 2,
-        );
+        let (ox, oy) = ((k as u32 % cols) * cell_w + 2, (k as u32 / cols) * cell_h + 2);
         for y in 0..th {
             let src = &t[(y * tw * 3) as usize..((y + 1) * tw * 3) as usize];
             let d = (((oy + y) * sw + ox) * 3) as usize;
@@ -175,11 +166,8 @@ pub fn run_contact_sheet(words: &[String]) -> Result<()> {
     }
     let img = image::RgbImage::from_raw(sw, sh, sheet).expect("sheet buffer size");
     let mut bytes = Vec::new();
-    img.write_to(
-        &mut std::io::Cursor::new(&mut bytes),
-        image::ImageFormat::Png,
-    )
-    .map_err(|e| Error::Invalid(format!("PNG encoding failed: {e}")))?;
+    img.write_to(&mut std::io::Cursor::new(&mut bytes), image::ImageFormat::Png)
+        .map_err(|e| Error::Invalid(format!("PNG encoding failed: {e}")))?;
     write_atomically(&a.output, &bytes)?;
     if a.keep.is_none() {
         let _ = std::fs::remove_dir_all(&dir);

@@ -48,13 +48,7 @@ pub fn format_voxels(g: &GridGeometry, opaque: &[bool]) -> String {
         let _ = writeln!(out, "z slice {k} ({:.3} .. {:.3}):", z0, z0 + s.z);
         for j in (0..ny).rev() {
             let row: String = (0..nx)
-                .map(|i| {
-                    if opaque[g.linear([i, j, k])] {
-                        '#'
-                    } else {
-                        '.'
-                    }
-                })
+                .map(|i| if opaque[g.linear([i, j, k])] { '#' } else { '.' })
                 .collect();
             let _ = writeln!(out, "  {row}");
         }
@@ -90,18 +84,13 @@ pub fn run_march(words: &[String]) -> Result<()> {
         match normalize_flag(flag).as_deref() {
             Some("bounds") => {
                 let v = numbers(i + 1, 6, flag)?;
-                bounds = Some(Aabb::new(
-                    Vec3::new(v[0], v[1], v[2]),
-                    Vec3::new(v[3], v[4], v[5]),
-                ));
+                bounds = Some(Aabb::new(Vec3::new(v[0], v[1], v[2]), Vec3::new(v[3], v[4], v[5])));
                 i += 7;
             }
             Some("cells") => {
                 let v = numbers(i + 1, 3, flag)?;
                 if v.iter().any(|&c| c < 1.0 || c.fract() != 0.0 || c > 4096.0) {
-                    return Err(Error::Usage(
-                        "--cells takes three whole numbers from 1 to 4096".into(),
-                    ));
+                    return Err(Error::Usage("--cells takes three whole numbers from 1 to 4096".into()));
                 }
                 cells = Some([v[0] as u32, v[1] as u32, v[2] as u32]);
                 i += 4;
@@ -124,9 +113,7 @@ pub fn run_march(words: &[String]) -> Result<()> {
     let need = |what: &str| Error::Usage(format!("march needs {what}"));
     let bounds = bounds.ok_or_else(|| need("--bounds X0 Y0 Z0 X1 Y1 Z1"))?;
     if !(bounds.min.cmplt(bounds.max).all()) {
-        return Err(Error::Usage(
-            "--bounds: each minimum must be below its maximum".into(),
-        ));
+        return Err(Error::Usage("--bounds: each minimum must be below its maximum".into()));
     }
     let cells = cells.ok_or_else(|| need("--cells NX NY NZ"))?;
     let origin = origin.ok_or_else(|| need("--origin X Y Z"))?;
@@ -148,14 +135,7 @@ pub fn format_march(g: &GridGeometry, ray: &Ray, tmin: f32) -> String {
         let _ = writeln!(
             out,
             "{} {} {} {:.4} {:.4} {} {} {}",
-            s.cell[0],
-            s.cell[1],
-            s.cell[2],
-            s.t_enter,
-            s.t_exit,
-            n.x as i32,
-            n.y as i32,
-            n.z as i32
+            s.cell[0], s.cell[1], s.cell[2], s.t_enter, s.t_exit, n.x as i32, n.y as i32, n.z as i32
         );
     }
     out
@@ -219,9 +199,6 @@ mod tests {
     fn voxel_slices_print_top_row_first() {
         let g = GridGeometry::new(Aabb::new(Vec3::ZERO, Vec3::new(2.0, 2.0, 1.0)), [2, 2, 1]);
         let text = format_voxels(&g, &[true, false, false, false]);
-        assert!(
-            text.ends_with("z slice 0 (0.000 .. 1.000):\n  ..\n  #.\n"),
-            "{text}"
-        );
+        assert!(text.ends_with("z slice 0 (0.000 .. 1.000):\n  ..\n  #.\n"), "{text}");
     }
 }

@@ -76,9 +76,7 @@ pub fn run(argv: &[String]) -> i32 {
         Some("march") => grid_tools::run_march(&words[1..]),
         Some("sweep") => sweep::run_sweep(&words[1..]),
         Some("bench") => bench::run_bench(&words[1..]),
-        Some(_) => {
-            args::parse_render_args(words).and_then(|a| run_render(&RenderJob::from_args(a)?))
-        }
+        Some(_) => args::parse_render_args(words).and_then(|a| run_render(&RenderJob::from_args(a)?)),
     };
     match outcome {
         Ok(()) => 0,

@@ -15,10 +15,7 @@ use std::time::Instant;
 
 /// The bundled example scene and its mesh, embedded in the binary.
 pub const DEMO_SCENE: &str = include_str!("../../assets/demo.txt");
-pub const DEMO_MESH: (&str, &str) = (
-    "demo_torus.obj",
-    include_str!("../../assets/demo_torus.obj"),
-);
+pub const DEMO_MESH: (&str, &str) = ("demo_torus.obj", include_str!("../../assets/demo_torus.obj"));
 
 #[derive(Clone, Debug)]
 pub enum SceneSource {
@@ -35,9 +32,10 @@ pub struct RenderJob {
 
 impl RenderJob {
     pub fn from_args(args: RenderArgs) -> Result<Self> {
-        let input = args.input.clone().ok_or_else(|| {
-            Error::Usage("no scene given: use -input scene.txt (or `gridtrace demo`)".into())
-        })?;
+        let input = args
+            .input
+            .clone()
+            .ok_or_else(|| Error::Usage("no scene given: use -input scene.txt (or `gridtrace demo`)".into()))?;
         Ok(RenderJob {
             source: SceneSource::File(input),
             args,
@@ -65,9 +63,7 @@ impl RenderJob {
                 }
                 parse_scene_file(path)?
             }
-            SceneSource::Demo => {
-                parse_scene_with_meshes(DEMO_SCENE, Path::new("demo.txt"), &[DEMO_MESH])?
-            }
+            SceneSource::Demo => parse_scene_with_meshes(DEMO_SCENE, Path::new("demo.txt"), &[DEMO_MESH])?,
         };
         Scene::from_desc(desc)
     }
@@ -145,11 +141,7 @@ pub fn build_accel(args: &RenderArgs, scene: &Scene) -> Result<Built> {
                 Some(GridSpec::Auto) | None => auto_resolution(&scene.world),
             };
             let grid = Grid::build(&scene.world, cells)?;
-            Built::Grid(if args.mailbox {
-                grid
-            } else {
-                grid.without_mailbox()
-            })
+            Built::Grid(if args.mailbox { grid } else { grid.without_mailbox() })
         }
     })
 }
@@ -204,9 +196,7 @@ pub fn run_render(job: &RenderJob) -> Result<()> {
         None
     };
     let (frame, stats) = match (visualize, built.grid()) {
-        (Some(look), Some(g)) => {
-            pool.install(|| render_grid(&scene, g, look, width, height, &progress))
-        }
+        (Some(look), Some(g)) => pool.install(|| render_grid(&scene, g, look, width, height, &progress)),
         (Some(_), None) => {
             return Err(Error::Usage(
                 "-visualize_grid needs a grid: add -grid nx ny nz (or -grid auto)".into(),

@@ -60,12 +60,7 @@ fn parse(words: &[String]) -> Result<SweepArgs> {
             v.parse::<u32>()
                 .ok()
                 .filter(|n| (lo..=hi).contains(n))
-                .ok_or_else(|| {
-                    Error::Usage(format!(
-                        "{} takes {what} from {lo} to {hi}, found `{v}`",
-                        words[i]
-                    ))
-                })
+                .ok_or_else(|| Error::Usage(format!("{} takes {what} from {lo} to {hi}, found `{v}`", words[i])))
         };
         match normalize_flag(&words[i]).as_deref() {
             Some("from") => from = number("a resolution", 1, 1024)?,
@@ -147,8 +142,7 @@ pub fn measure(scene: &Scene, job: &RenderJob, cells: [u32; 3], repeat: u32) -> 
             render_ms,
             intersections_per_ray: stats.intersections as f64 / rays,
             cells_per_ray: stats.cells_traversed as f64 / rays,
-            references_per_primitive: grid.reference_count() as f64
-                / scene.world.bounded_prims().count().max(1) as f64,
+            references_per_primitive: grid.reference_count() as f64 / scene.world.bounded_prims().count().max(1) as f64,
         };
         if best.as_ref().is_none_or(|b| row.total_ms() < b.total_ms()) {
             best = Some(row);
@@ -224,8 +218,7 @@ pub fn run_sweep(words: &[String]) -> Result<()> {
 }
 
 pub fn fastest(rows: &[SweepRow]) -> Option<&SweepRow> {
-    rows.iter()
-        .min_by(|a, b| a.total_ms().total_cmp(&b.total_ms()))
+    rows.iter().min_by(|a, b| a.total_ms().total_cmp(&b.total_ms()))
 }
 
 pub fn to_csv(rows: &[SweepRow]) -> String {
@@ -268,8 +261,7 @@ pub fn to_svg(rows: &[SweepRow], title: &str) -> String {
     let h = top + panels.len() as f64 * (panel_h + 50.0);
     let rmin = rows.iter().map(|r| r.resolution).min().unwrap_or(1).max(1) as f64;
     let rmax = rows.iter().map(|r| r.resolution).max().unwrap_or(1).max(2) as f64;
-    let x_of =
-        |r: u32| left + ((r as f64).ln() - rmin.ln()) / (rmax.ln() - rmin.ln()).max(1e-9) * plot_w;
+    let x_of = |r: u32| left + ((r as f64).ln() - rmin.ln()) / (rmax.ln() - rmin.ln()).max(1e-9) * plot_w;
     let mut s = String::new();
     let _ = writeln!(
         s,
@@ -292,18 +284,12 @@ pub fn to_svg(rows: &[SweepRow], title: &str) -> String {
             .map(value)
             .fold(f64::INFINITY, f64::min)
             .clamp(1e-9, vmax / 1.5);
-        let y_of = |v: f64| {
-            y0 + panel_h - (v.max(vmin).ln() - vmin.ln()) / (vmax.ln() - vmin.ln()) * panel_h
-        };
+        let y_of = |v: f64| y0 + panel_h - (v.max(vmin).ln() - vmin.ln()) / (vmax.ln() - vmin.ln()) * panel_h;
         let _ = writeln!(
             s,
             r#"<rect x="{left}" y="{y0}" width="{plot_w}" height="{panel_h}" fill="none" stroke="black"/>"#
         );
-        let _ = writeln!(
-            s,
-            r#"<text x="{left}" y="{}" >{label} (log scale)</text>"#,
-            y0 - 6.0
-        );
+        let _ = writeln!(s, r#"<text x="{left}" y="{}" >{label} (log scale)</text>"#, y0 - 6.0);
         let _ = writeln!(
             s,
             r#"<text x="{}" y="{}" text-anchor="end">{vmax:.1}</text>"#,
@@ -373,9 +359,7 @@ fn resolution_ticks(lo: u32, hi: u32) -> Vec<u32> {
 }
 
 fn xml_escape(s: &str) -> String {
-    s.replace('&', "&amp;")
-        .replace('<', "&lt;")
-        .replace('>', "&gt;")
+    s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;")
 }
 
 #[cfg(test)]

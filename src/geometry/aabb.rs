@@ -124,10 +124,7 @@ mod tests {
     fn clip_handles_axis_parallel_rays() {
         let b = Aabb::new(Vec3::splat(-1.0), Vec3::splat(1.0));
         let inside = Ray::new(Vec3::new(-5.0, 0.0, 0.0), Vec3::X);
-        assert_eq!(
-            b.clip(&inside, f32::NEG_INFINITY, f32::INFINITY),
-            Some((4.0, 6.0))
-        );
+        assert_eq!(b.clip(&inside, f32::NEG_INFINITY, f32::INFINITY), Some((4.0, 6.0)));
         let outside = Ray::new(Vec3::new(-5.0, 2.0, 0.0), Vec3::X);
         assert_eq!(b.clip(&outside, f32::NEG_INFINITY, f32::INFINITY), None);
         let behind = Ray::new(Vec3::new(5.0, 0.0, 0.0), Vec3::X);

@@ -58,11 +58,7 @@ mod tests {
 
     #[test]
     fn triangle_inside_and_outside() {
-        let inside = [
-            Vec3::splat(0.2),
-            Vec3::new(0.8, 0.2, 0.2),
-            Vec3::new(0.2, 0.8, 0.2),
-        ];
+        let inside = [Vec3::splat(0.2), Vec3::new(0.8, 0.2, 0.2), Vec3::new(0.2, 0.8, 0.2)];
         assert!(triangle_box_overlap(inside, &unit()));
         let far = inside.map(|p| p + Vec3::splat(5.0));
         assert!(!triangle_box_overlap(far, &unit()));
@@ -76,10 +72,7 @@ mod tests {
             Vec3::new(0.0, 2.5, 0.0),
             Vec3::new(0.0, 0.0, 2.5),
         ];
-        assert!(!triangle_box_overlap(
-            t.map(|p| p + Vec3::splat(0.5)),
-            &unit()
-        ));
+        assert!(!triangle_box_overlap(t.map(|p| p + Vec3::splat(0.5)), &unit()));
         assert!(triangle_box_overlap(t, &unit()));
     }
 

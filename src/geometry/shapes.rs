@@ -94,11 +94,7 @@ impl Ellipsoid {
     fn tight_bounds(sphere: &Sphere, m: Affine3A) -> Aabb {
         let center = m.transform_point3(sphere.center);
         let lin = Mat3::from(m.matrix3).transpose();
-        let half = Vec3::new(
-            lin.x_axis.length(),
-            lin.y_axis.length(),
-            lin.z_axis.length(),
-        ) * sphere.radius;
+        let half = Vec3::new(lin.x_axis.length(), lin.y_axis.length(), lin.z_axis.length()) * sphere.radius;
         Aabb::new(center - half, center + half)
     }
 
@@ -191,7 +187,7 @@ impl Triangle {
     /// Möller–Trumbore. Not watertight: a ray exactly through a shared edge
     /// may hit both neighbours or (rarely) neither; the grid and brute force
     /// call this same routine, so they agree with each other.
-    #[inline]
+    #[inline(always)]
     pub fn intersect(&self, ray: &Ray, tmin: f32, tmax: f32) -> Option<f32> {
         let p = ray.direction.cross(self.e2);
         let det = self.e1.dot(p);
@@ -233,10 +229,7 @@ mod tests {
         let inside = Ray::new(Vec3::ZERO, Vec3::Z);
         assert_eq!(s.intersect(&inside, 0.0, f32::INFINITY), Some(1.0));
         // Orthographic rays see the back-side root too when tmin is -inf.
-        assert_eq!(
-            s.intersect(&inside, f32::NEG_INFINITY, f32::INFINITY),
-            Some(-1.0)
-        );
+        assert_eq!(s.intersect(&inside, f32::NEG_INFINITY, f32::INFINITY), Some(-1.0));
         assert_eq!(s.intersect(&r, 0.0, 3.9), None);
     }
 

@@ -107,20 +107,15 @@ pub fn encode(format: ImageFormat, width: u32, height: u32, pixels: &[Vec3]) -> 
             out.extend_from_slice(&to_rgb8(pixels));
         }
         ImageFormat::Png => {
-            let img = image::RgbImage::from_raw(width, height, to_rgb8(pixels))
-                .expect("buffer size matches");
+            let img = image::RgbImage::from_raw(width, height, to_rgb8(pixels)).expect("buffer size matches");
             img.write_to(&mut std::io::Cursor::new(&mut out), image::ImageFormat::Png)
                 .map_err(|e| Error::Invalid(format!("PNG encoding failed: {e}")))?;
         }
         ImageFormat::Exr => {
             let floats: Vec<f32> = pixels.iter().flat_map(|c| c.to_array()).collect();
-            let img =
-                image::Rgb32FImage::from_raw(width, height, floats).expect("buffer size matches");
-            img.write_to(
-                &mut std::io::Cursor::new(&mut out),
-                image::ImageFormat::OpenExr,
-            )
-            .map_err(|e| Error::Invalid(format!("EXR encoding failed: {e}")))?;
+            let img = image::Rgb32FImage::from_raw(width, height, floats).expect("buffer size matches");
+            img.write_to(&mut std::io::Cursor::new(&mut out), image::ImageFormat::OpenExr)
+                .map_err(|e| Error::Invalid(format!("EXR encoding failed: {e}")))?;
         }
     }
     Ok(out)
@@ -161,8 +156,7 @@ pub fn write_atomically(path: &Path, bytes: &[u8]) -> Result<()> {
 pub fn read_rgb8(path: &Path) -> Result<(u32, u32, Vec<u8>)> {
     let bytes = std::fs::read(path).map_err(|e| Error::file(path, e))?;
     if ImageFormat::from_path(path)? == ImageFormat::Tga {
-        return decode_tga(&bytes)
-            .ok_or_else(|| Error::file(path, "not an uncompressed 24-bit TGA"));
+        return decode_tga(&bytes).ok_or_else(|| Error::file(path, "not an uncompressed 24-bit TGA"));
     }
     let img = image::load_from_memory(&bytes)
         .map_err(|e| Error::file(path, e))?
@@ -233,9 +227,6 @@ mod tests {
     #[test]
     fn unknown_extension_is_a_usage_error() {
         assert!(ImageFormat::from_path(Path::new("a.jpg")).is_err());
-        assert_eq!(
-            ImageFormat::from_path(Path::new("a.PNG")).unwrap(),
-            ImageFormat::Png
-        );
+        assert_eq!(ImageFormat::from_path(Path::new("a.PNG")).unwrap(), ImageFormat::Png);
     }
 }

@@ -79,9 +79,7 @@ impl Camera {
                 self.direction,
             ),
             Projection::Perspective { tan_half } => {
-                let d = self.direction
-                    + (2.0 * x * tan_half) * self.horizontal
-                    + (2.0 * y * tan_half) * self.up;
+                let d = self.direction + (2.0 * x * tan_half) * self.horizontal + (2.0 * y * tan_half) * self.up;
                 Ray::new(self.center, d.normalize())
             }
         }

@@ -106,16 +106,12 @@ impl Materials {
     pub fn specular(&self, m: usize, p: Vec3, n_dot_h: f32) -> Vec3 {
         match self.blend(m, p) {
             None => match &self.list[m] {
-                MaterialDesc::Phong(ph) if ph.specular != Vec3::ZERO => {
-                    ph.specular * n_dot_h.powf(ph.exponent)
-                }
+                MaterialDesc::Phong(ph) if ph.specular != Vec3::ZERO => ph.specular * n_dot_h.powf(ph.exponent),
                 _ => Vec3::ZERO,
             },
             Some((a, _, w)) if w >= 1.0 => self.specular(a, p, n_dot_h),
             Some((_, b, w)) if w <= 0.0 => self.specular(b, p, n_dot_h),
-            Some((a, b, w)) => {
-                self.specular(a, p, n_dot_h) * w + self.specular(b, p, n_dot_h) * (1.0 - w)
-            }
+            Some((a, b, w)) => self.specular(a, p, n_dot_h) * w + self.specular(b, p, n_dot_h) * (1.0 - w),
         }
     }
 }

@@ -41,9 +41,7 @@ pub struct Scene {
 impl Scene {
     pub fn from_desc(desc: SceneDesc) -> Result<Self> {
         let camera = desc.camera.as_ref().map(Camera::new).ok_or_else(|| {
-            Error::Invalid(
-                "the scene has no camera (OrthographicCamera or PerspectiveCamera)".into(),
-            )
+            Error::Invalid("the scene has no camera (OrthographicCamera or PerspectiveCamera)".into())
         })?;
         let world = flatten(&desc)?;
         Ok(Scene {
@@ -66,11 +64,7 @@ impl Scene {
 
 impl<'a> Tracer<'a> {
     /// A tracer for `scene` casting its rays through `accel`.
-    pub fn new(
-        scene: &'a Scene,
-        accel: &'a dyn crate::accel::Accelerator,
-        options: ShadingOptions,
-    ) -> Self {
+    pub fn new(scene: &'a Scene, accel: &'a dyn crate::accel::Accelerator, options: ShadingOptions) -> Self {
         Tracer {
             world: &scene.world,
             accel,
@@ -160,24 +154,11 @@ where
         }
         total.merge(&stats);
     }
-    (
-        Frame {
-            width,
-            height,
-            samples,
-        },
-        total,
-    )
+    (Frame { width, height, samples }, total)
 }
 
 /// Ray traces the scene through `tracer` (the normal render).
-pub fn render(
-    scene: &Scene,
-    tracer: &Tracer,
-    width: u32,
-    height: u32,
-    progress: &Progress,
-) -> (Frame, RayStats) {
+pub fn render(scene: &Scene, tracer: &Tracer, width: u32, height: u32, progress: &Progress) -> (Frame, RayStats) {
     let tmin = scene.camera.tmin();
     render_pixels(width, height, progress, |i, j, stats| {
         let (x, y) = pixel_to_plane(i, j, width, height);

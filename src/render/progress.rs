@@ -60,9 +60,7 @@ impl Progress {
         if self.terminal {
             let bar = state.bar.get_or_insert_with(|| {
                 let bar = ProgressBar::new(self.total);
-                if let Ok(style) =
-                    ProgressStyle::with_template("rendering [{bar:40}] {percent:>3}% eta {eta}")
-                {
+                if let Ok(style) = ProgressStyle::with_template("rendering [{bar:40}] {percent:>3}% eta {eta}") {
                     bar.set_style(style.progress_chars("=> "));
                 }
                 bar

@@ -83,57 +83,27 @@ pub fn refract(d: Vec3, normal: Vec3, current_ior: f32, material_ior: f32) -> Op
 
 impl Tracer<'_> {
     /// Traces a ray and returns its colour; counts it as a non-shadow ray.
-    pub fn trace(
-        &self,
-        ray: &Ray,
-        tmin: f32,
-        depth: u32,
-        weight: f32,
-        ior: f32,
-        stats: &mut RayStats,
-    ) -> Vec3 {
+    pub fn trace(&self, ray: &Ray, tmin: f32, depth: u32, weight: f32, ior: f32, stats: &mut RayStats) -> Vec3 {
         stats.non_shadow_rays += 1;
-        match self
-            .accel
-            .intersect(self.world, ray, tmin, f32::INFINITY, stats)
-        {
+        match self.accel.intersect(self.world, ray, tmin, f32::INFINITY, stats) {
             Some(hit) => self.shade(ray, &hit, depth, weight, ior, stats),
             None => self.background,
         }
     }
 
     /// The eye ray's trace, also returning its hit for depth and normal images.
-    pub fn trace_eye(
-        &self,
-        ray: &Ray,
-        tmin: f32,
-        stats: &mut RayStats,
-    ) -> (Vec3, Option<(f32, Vec3)>) {
+    pub fn trace_eye(&self, ray: &Ray, tmin: f32, stats: &mut RayStats) -> (Vec3, Option<(f32, Vec3)>) {
         stats.non_shadow_rays += 1;
-        match self
-            .accel
-            .intersect(self.world, ray, tmin, f32::INFINITY, stats)
-        {
+        match self.accel.intersect(self.world, ray, tmin, f32::INFINITY, stats) {
             Some(hit) => {
                 let normal = self.world.normal_at(&hit, ray);
-                (
-                    self.shade(ray, &hit, 0, 1.0, 1.0, stats),
-                    Some((hit.t, normal)),
-                )
+                (self.shade(ray, &hit, 0, 1.0, 1.0, stats), Some((hit.t, normal)))
             }
             None => (self.background, None),
         }
     }
 
-    fn shade(
-        &self,
-        ray: &Ray,
-        hit: &Hit,
-        depth: u32,
-        weight: f32,
-        ior: f32,
-        stats: &mut RayStats,
-    ) -> Vec3 {
+    fn shade(&self, ray: &Ray, hit: &Hit, depth: u32, weight: f32, ior: f32, stats: &mut RayStats) -> Vec3 {
         let p = ray.at(hit.t);
         let d = ray.direction;
         let geometric = self.world.normal_at(hit, ray);
@@ -152,10 +122,7 @@ impl Tracer<'_> {
             if self.options.shadows {
                 stats.shadow_rays += 1;
                 let shadow = Ray::new(offset_origin(p, geometric, lit.to_light), lit.to_light);
-                if self
-                    .accel
-                    .occluded(self.world, &shadow, 0.0, lit.distance, stats)
-                {
+                if self.accel.occluded(self.world, &shadow, 0.0, lit.distance, stats) {
                     continue;
                 }
             }
@@ -181,12 +148,10 @@ impl Tracer<'_> {
             if surface.transparent != Vec3::ZERO {
                 let w = weight * surface.transparent.length();
                 if w >= self.options.min_weight
-                    && let Some((t, new_ior)) =
-                        refract(d, geometric, ior, surface.index_of_refraction)
+                    && let Some((t, new_ior)) = refract(d, geometric, ior, surface.index_of_refraction)
                 {
                     let child = Ray::new(offset_origin(p, geometric, t), t);
-                    color +=
-                        surface.transparent * self.trace(&child, 0.0, depth + 1, w, new_ior, stats);
+                    color += surface.transparent * self.trace(&child, 0.0, depth + 1, w, new_ior, stats);
                 }
             }
         }

@@ -40,14 +40,14 @@ fn similarity_scale(linear: Mat3) -> Option<f32> {
     let diag_ok = [g.x_axis.x, g.y_axis.y, g.z_axis.z]
         .iter()
         .all(|d| (d - s2).abs() <= tol);
-    let off_ok = [g.x_axis.y, g.x_axis.z, g.y_axis.z]
-        .iter()
-        .all(|o| o.abs() <= tol);
+    let off_ok = [g.x_axis.y, g.x_axis.z, g.y_axis.z].iter().all(|o| o.abs() <= tol);
     (diag_ok && off_ok).then(|| s2.sqrt())
 }
 
 fn singular() -> Error {
-    Error::Invalid("a Transform has a singular matrix (zero scale?), so a sphere or plane under it cannot be placed".into())
+    Error::Invalid(
+        "a Transform has a singular matrix (zero scale?), so a sphere or plane under it cannot be placed".into(),
+    )
 }
 
 fn walk(obj: &ObjectDesc, m: Mat4, world: &mut World) -> Result<()> {
@@ -78,9 +78,7 @@ fn walk(obj: &ObjectDesc, m: Mat4, world: &mut World) -> Result<()> {
                 if linear.determinant() == 0.0 {
                     return Err(singular());
                 }
-                world
-                    .ellipsoids
-                    .push(Ellipsoid::new(sphere, Affine3A::from_mat4(m)));
+                world.ellipsoids.push(Ellipsoid::new(sphere, Affine3A::from_mat4(m)));
                 world.ellipsoid_materials.push(*material as u32);
             }
         }
@@ -136,12 +134,7 @@ mod tests {
     fn mirrored_triangle_keeps_the_inverse_transpose_normal() {
         let mut world = World::default();
         let v = [Vec3::ZERO, Vec3::X, Vec3::Y];
-        push_triangle(
-            &mut world,
-            Mat4::from_scale(Vec3::new(-1.0, 1.0, 1.0)),
-            &v,
-            0,
-        );
+        push_triangle(&mut world, Mat4::from_scale(Vec3::new(-1.0, 1.0, 1.0)), &v, 0);
         // Object normal +z; the inverse transpose of diag(-1,1,1) keeps +z.
         assert_eq!(world.triangles[0].normal, Vec3::Z);
     }

@@ -99,11 +99,7 @@ pub fn parse_obj(text: &str, path: &Path) -> Result<Mesh> {
                     *c = match w.parse::<f32>() {
                         Ok(v) if v.is_finite() => v,
                         _ => {
-                            return Err(err(
-                                line_no,
-                                col,
-                                format!("expected a finite number, found `{w}`"),
-                            ));
+                            return Err(err(line_no, col, format!("expected a finite number, found `{w}`")));
                         }
                     };
                 }
@@ -113,13 +109,9 @@ pub fn parse_obj(text: &str, path: &Path) -> Result<Mesh> {
                 face.clear();
                 for (w, col) in words {
                     let first = w.split('/').next().unwrap_or("");
-                    let index: i64 = first.parse().map_err(|_| {
-                        err(
-                            line_no,
-                            col,
-                            format!("expected a vertex index, found `{w}`"),
-                        )
-                    })?;
+                    let index: i64 = first
+                        .parse()
+                        .map_err(|_| err(line_no, col, format!("expected a vertex index, found `{w}`")))?;
                     let resolved = if index > 0 {
                         let i = index as u64 - 1;
                         if max_index.is_none_or(|(m, _, _)| i > m) {
@@ -147,11 +139,7 @@ pub fn parse_obj(text: &str, path: &Path) -> Result<Mesh> {
                         ));
                     };
                     if resolved > u32::MAX as u64 - 1 {
-                        return Err(err(
-                            line_no,
-                            col,
-                            format!("vertex index {index} is too large"),
-                        ));
+                        return Err(err(line_no, col, format!("vertex index {index} is too large")));
                     }
                     face.push(resolved as u32);
                 }
@@ -159,10 +147,7 @@ pub fn parse_obj(text: &str, path: &Path) -> Result<Mesh> {
                     return Err(err(
                         line_no,
                         kcol,
-                        format!(
-                            "expected a face of at least 3 vertices, found {}",
-                            face.len()
-                        ),
+                        format!("expected a face of at least 3 vertices, found {}", face.len()),
                     ));
                 }
                 for k in 1..face.len() - 1 {
@@ -174,9 +159,7 @@ pub fn parse_obj(text: &str, path: &Path) -> Result<Mesh> {
                 return Err(err(
                     line_no,
                     kcol,
-                    format!(
-                        "expected an OBJ statement (v, f, vn, vt, o, g, s, usemtl, mtllib, ...), found `{other}`"
-                    ),
+                    format!("expected an OBJ statement (v, f, vn, vt, o, g, s, usemtl, mtllib, ...), found `{other}`"),
                 ));
             }
         }
@@ -241,25 +224,14 @@ mod tests {
 
     #[test]
     fn errors_point_at_the_word() {
-        let e = parse("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 9\n")
-            .unwrap_err()
-            .to_string();
-        assert_eq!(
-            e,
-            "t.obj:4:7: vertex index 9 is out of range: the file has 3 vertices"
-        );
+        let e = parse("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 9\n").unwrap_err().to_string();
+        assert_eq!(e, "t.obj:4:7: vertex index 9 is out of range: the file has 3 vertices");
         let e = parse("v 0 0 x\n").unwrap_err().to_string();
         assert_eq!(e, "t.obj:1:7: expected a finite number, found `x`");
         let e = parse("v 0 0 0\nf 1 -2 1\n").unwrap_err().to_string();
-        assert!(
-            e.starts_with("t.obj:2:5: vertex index -2 reaches before"),
-            "{e}"
-        );
+        assert!(e.starts_with("t.obj:2:5: vertex index -2 reaches before"), "{e}");
         let e = parse("v 0 0 0\nf 1 1\n").unwrap_err().to_string();
-        assert_eq!(
-            e,
-            "t.obj:2:1: expected a face of at least 3 vertices, found 2"
-        );
+        assert_eq!(e, "t.obj:2:1: expected a face of at least 3 vertices, found 2");
         let e = parse("bogus 1 2\n").unwrap_err().to_string();
         assert!(e.starts_with("t.obj:1:1: expected an OBJ statement"), "{e}");
     }

@@ -31,11 +31,7 @@ pub fn parse_scene(text: &str, path: &Path) -> Result<SceneDesc> {
 
 /// Like [`parse_scene`], but OBJ names listed in `embedded` (name, text) are
 /// read from memory instead of the file system: the bundled demo scene.
-pub fn parse_scene_with_meshes(
-    text: &str,
-    path: &Path,
-    embedded: &[(&str, &str)],
-) -> Result<SceneDesc> {
+pub fn parse_scene_with_meshes(text: &str, path: &Path, embedded: &[(&str, &str)]) -> Result<SceneDesc> {
     let (tokens, end) = tokenize(text);
     let mut parser = Parser {
         tokens,
@@ -121,40 +117,26 @@ impl<'a> Parser<'a> {
         let text = self.next(what)?;
         match text.parse::<f32>() {
             Ok(v) if v.is_finite() => Ok(v),
-            Ok(_) => Err(self.error_at(
-                at,
-                format!("expected a finite number for {what}, found `{text}`"),
-            )),
-            Err(_) => {
-                Err(self.error_at(at, format!("expected a number for {what}, found `{text}`")))
-            }
+            Ok(_) => Err(self.error_at(at, format!("expected a finite number for {what}, found `{text}`"))),
+            Err(_) => Err(self.error_at(at, format!("expected a number for {what}, found `{text}`"))),
         }
     }
 
     fn int(&mut self, what: &str) -> Result<i64> {
         let at = self.pos;
         let text = self.next(what)?;
-        text.parse::<i64>().map_err(|_| {
-            self.error_at(
-                at,
-                format!("expected an integer for {what}, found `{text}`"),
-            )
-        })
+        text.parse::<i64>()
+            .map_err(|_| self.error_at(at, format!("expected an integer for {what}, found `{text}`")))
     }
 
     fn count(&mut self, what: &str) -> Result<usize> {
         let at = self.pos;
         let n = self.int(what)?;
-        usize::try_from(n)
-            .map_err(|_| self.error_at(at, format!("{what} must not be negative, found {n}")))
+        usize::try_from(n).map_err(|_| self.error_at(at, format!("{what} must not be negative, found {n}")))
     }
 
     fn vec3(&mut self, what: &str) -> Result<Vec3> {
-        Ok(Vec3::new(
-            self.float(what)?,
-            self.float(what)?,
-            self.float(what)?,
-        ))
+        Ok(Vec3::new(self.float(what)?, self.float(what)?, self.float(what)?))
     }
 
     /// `keyword VEC3`, in a strictly ordered block.
@@ -181,18 +163,17 @@ impl<'a> Parser<'a> {
                     scene.root = Some(self.group(materials)?);
                 }
                 _ => {
-                    return Err(self.expected(
-                        "OrthographicCamera, PerspectiveCamera, Background, Lights, Materials or Group",
-                    ));
+                    return Err(
+                        self.expected("OrthographicCamera, PerspectiveCamera, Background, Lights, Materials or Group")
+                    );
                 }
             }
         }
         if scene.lights.is_empty() {
             scene.ambient = Vec3::ONE;
-            scene.warnings.push(
-                "the scene has no lights: ambient light set to 1 1 1 (as the course parser does)"
-                    .into(),
-            );
+            scene
+                .warnings
+                .push("the scene has no lights: ambient light set to 1 1 1 (as the course parser does)".into());
         }
         Ok(scene)
     }
@@ -208,22 +189,14 @@ impl<'a> Parser<'a> {
         if direction.length_squared() == 0.0 {
             return Err(self.error_at(dir_at, "camera direction must not be zero".into()));
         }
-        if direction.cross(up).length_squared()
-            <= 1e-12 * direction.length_squared() * up.length_squared()
-        {
-            return Err(self.error_at(
-                up_at,
-                "camera up must not be zero or parallel to direction".into(),
-            ));
+        if direction.cross(up).length_squared() <= 1e-12 * direction.length_squared() * up.length_squared() {
+            return Err(self.error_at(up_at, "camera up must not be zero or parallel to direction".into()));
         }
         let camera = if kind == "OrthographicCamera" {
             let at = self.pos + 1;
             let size = self.field_float("size")?;
             if size <= 0.0 {
-                return Err(self.error_at(
-                    at,
-                    format!("orthographic size must be positive, found {size}"),
-                ));
+                return Err(self.error_at(at, format!("orthographic size must be positive, found {size}")));
             }
             CameraDesc::Orthographic {
                 center,
@@ -308,10 +281,7 @@ impl<'a> Parser<'a> {
                 Some("}") => {
                     return Err(self.error_at(
                         self.pos,
-                        format!(
-                            "numLights is {n} but only {} lights were given",
-                            lights.len()
-                        ),
+                        format!("numLights is {n} but only {} lights were given", lights.len()),
                     ));
                 }
                 _ => return Err(self.expected("DirectionalLight or PointLight")),
@@ -334,10 +304,7 @@ impl<'a> Parser<'a> {
             if self.peek() == Some("}") {
                 return Err(self.error_at(
                     self.pos,
-                    format!(
-                        "numMaterials is {n} but only {} materials were given",
-                        materials.len()
-                    ),
+                    format!("numMaterials is {n} but only {} materials were given", materials.len()),
                 ));
             }
             let index = materials.len();
@@ -437,10 +404,7 @@ impl<'a> Parser<'a> {
             let at = self.pos;
             let octaves = self.int("octaves")?;
             if !(0..=32).contains(&octaves) {
-                return Err(self.error_at(
-                    at,
-                    format!("octaves must be between 0 and 32, found {octaves}"),
-                ));
+                return Err(self.error_at(at, format!("octaves must be between 0 and 32, found {octaves}")));
             }
             let (noise_kind, frequency, amplitude) = match kind {
                 "Noise" => (NoiseKind::Noise, 1.0, 1.0),
@@ -540,10 +504,7 @@ impl<'a> Parser<'a> {
                 let r_at = self.pos + 1;
                 let radius = self.field_float("radius")?;
                 if radius <= 0.0 {
-                    return Err(self.error_at(
-                        r_at,
-                        format!("sphere radius must be positive, found {radius}"),
-                    ));
+                    return Err(self.error_at(r_at, format!("sphere radius must be positive, found {radius}")));
                 }
                 self.expect("}")?;
                 Ok(ObjectDesc::Sphere {
@@ -592,10 +553,7 @@ impl<'a> Parser<'a> {
                 let name_at = self.pos;
                 let name = self.next("an .obj file name")?;
                 if !name.ends_with(".obj") {
-                    return Err(self.error_at(
-                        name_at,
-                        format!("expected an .obj file name, found `{name}`"),
-                    ));
+                    return Err(self.error_at(name_at, format!("expected an .obj file name, found `{name}`")));
                 }
                 self.expect("}")?;
                 let material = self.material_for(at)?;
@@ -609,17 +567,16 @@ impl<'a> Parser<'a> {
                 if self.peek() == Some("}") {
                     return Err(self.expected("an object inside the Transform"));
                 }
-                let child = self.object(materials).map_err(|e| {
-                    self.upgrade_object_error(e, "a transform operation or an object")
-                })?;
+                let child = self
+                    .object(materials)
+                    .map_err(|e| self.upgrade_object_error(e, "a transform operation or an object"))?;
                 self.expect("}")?;
                 Ok(ObjectDesc::Transform {
                     matrix,
                     child: Box::new(child),
                 })
             }
-            _ => Err(self
-                .expected("an object (Group, Sphere, Plane, Triangle, TriangleMesh or Transform)")),
+            _ => Err(self.expected("an object (Group, Sphere, Plane, Triangle, TriangleMesh or Transform)")),
         }
     }
 
@@ -627,9 +584,7 @@ impl<'a> Parser<'a> {
     /// misspelt object: say both.
     fn upgrade_object_error(&self, e: Error, what: &str) -> Error {
         match &e {
-            Error::Parse { message, .. } if message.starts_with("expected an object (") => {
-                self.expected(what)
-            }
+            Error::Parse { message, .. } if message.starts_with("expected an object (") => self.expected(what),
             _ => e,
         }
     }
@@ -646,10 +601,7 @@ impl<'a> Parser<'a> {
                 Some("}") => {
                     return Err(self.error_at(
                         self.pos,
-                        format!(
-                            "numObjects is {n} but the group holds only {} objects",
-                            children.len()
-                        ),
+                        format!("numObjects is {n} but the group holds only {} objects", children.len()),
                     ));
                 }
                 _ => children.push(self.object(materials)?),

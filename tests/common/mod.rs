@@ -52,22 +52,12 @@ pub fn gridtrace(args: &[&str], cwd: &Path) -> Output {
 pub fn read_tga(path: &Path) -> (u32, u32, Vec<u8>) {
     let bytes = std::fs::read(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
     assert!(bytes.len() >= 18, "{}: too short for a TGA", path.display());
-    assert_eq!(
-        bytes[2],
-        2,
-        "{}: not an uncompressed true-colour TGA",
-        path.display()
-    );
+    assert_eq!(bytes[2], 2, "{}: not an uncompressed true-colour TGA", path.display());
     assert_eq!(bytes[16], 24, "{}: not 24 bits per pixel", path.display());
     let w = u16::from_le_bytes([bytes[12], bytes[13]]) as u32;
     let h = u16::from_le_bytes([bytes[14], bytes[15]]) as u32;
     let body = &bytes[18..];
-    assert_eq!(
-        body.len(),
-        (w * h * 3) as usize,
-        "{}: pixel data size",
-        path.display()
-    );
+    assert_eq!(body.len(), (w * h * 3) as usize, "{}: pixel data size", path.display());
     let rgb = body.chunks(3).flat_map(|p| [p[2], p[1], p[0]]).collect();
     (w, h, rgb)
 }

@@ -8,7 +8,7 @@
 
 mod simd;
 
-pub use simd::{Boxes4, SlabRay, intersect4, intersect4_scalar};
+pub use simd::{BoxTester, Boxes4, SlabRay, intersect4_octant_scalar, intersect4_scalar};
 
 use super::Accelerator;
 use crate::geometry::{Aabb, Ray, Triangle};
@@ -32,12 +32,29 @@ const LEAF_BIT: u32 = 1 << 31;
 #[repr(C, align(64))]
 struct Node4 {
     boxes: Boxes4,
-    /// Inner lanes: index of the child node. Leaf lanes: first primitive.
+    /// Inner lanes: index of the child node. Leaf lanes: [`leaf_entry`].
     child: [u32; 4],
-    /// Primitives in a leaf lane; 0 for inner lanes.
-    count: [u32; 4],
     /// Bit per lane in use.
     valid: u32,
+}
+
+/// Bits of a leaf reference holding the primitive count.
+const COUNT_BITS: u32 = 4;
+
+/// A leaf as one word: the leaf bit, the first primitive, the count. Stack
+/// entries and node lanes use the same word, so popping a leaf needs no
+/// second load.
+fn leaf_entry(first: usize, count: usize) -> u32 {
+    debug_assert!(count < 1 << COUNT_BITS && (first as u64) < 1 << (31 - COUNT_BITS));
+    LEAF_BIT | (first as u32) << COUNT_BITS | count as u32
+}
+
+#[inline(always)]
+fn leaf_range(e: u32) -> (usize, usize) {
+    (
+        ((e & !LEAF_BIT) >> COUNT_BITS) as usize,
+        (e & ((1 << COUNT_BITS) - 1)) as usize,
+    )
 }
 
 #[derive(Clone, Debug)]
@@ -49,6 +66,42 @@ pub struct Bvh {
     planes: Vec<PrimRef>,
 }
 
+/// The traversal stack: fixed size, on the machine stack, never
+/// initialised beyond what is pushed (a per-ray memset of the whole array
+/// cost more than the traversal of a missing ray).
+struct Stack<T: Copy> {
+    items: [std::mem::MaybeUninit<T>; STACK],
+    len: usize,
+}
+
+impl<T: Copy> Stack<T> {
+    #[inline(always)]
+    fn new() -> Self {
+        Stack {
+            items: [const { std::mem::MaybeUninit::uninit() }; STACK],
+            len: 0,
+        }
+    }
+
+    #[inline(always)]
+    fn push(&mut self, v: T) {
+        // The build bounds the depth (MAX_DEPTH), so 3 entries per level
+        // fit; the index check keeps an impossible overflow a panic.
+        self.items[self.len] = std::mem::MaybeUninit::new(v);
+        self.len += 1;
+    }
+
+    #[inline(always)]
+    fn pop(&mut self) -> Option<T> {
+        if self.len == 0 {
+            return None;
+        }
+        self.len -= 1;
+        // SAFETY: every slot below `len` was written by `push`.
+        Some(unsafe { self.items[self.len].assume_init() })
+    }
+}
+
 struct Item {
     bounds: Aabb,
     centroid: Vec3,
@@ -56,16 +109,8 @@ struct Item {
 }
 
 enum BinaryNode {
-    Leaf {
-        bounds: Aabb,
-        start: usize,
-        count: usize,
-    },
-    Inner {
-        bounds: Aabb,
-        left: usize,
-        right: usize,
-    },
+    Leaf { bounds: Aabb, start: usize, count: usize },
+    Inner { bounds: Aabb, left: usize, right: usize },
 }
 
 impl BinaryNode {
@@ -84,12 +129,7 @@ fn area(b: &Aabb) -> f32 {
     2.0 * (e.x * e.y + e.y * e.z + e.z * e.x)
 }
 
-fn build_binary(
-    items: &mut [Item],
-    start: usize,
-    depth: usize,
-    out: &mut Vec<BinaryNode>,
-) -> usize {
+fn build_binary(items: &mut [Item], start: usize, depth: usize, out: &mut Vec<BinaryNode>) -> usize {
     let bounds = items.iter().fold(Aabb::EMPTY, |b, it| b.union(it.bounds));
     let n = items.len();
     let leaf = |out: &mut Vec<BinaryNode>| {
@@ -178,11 +218,7 @@ fn build_binary(
     }); // placeholder
     let left = build_binary(left_items, start, depth + 1, out);
     let right = build_binary(right_items, start + mid, depth + 1, out);
-    out[index] = BinaryNode::Inner {
-        bounds,
-        left,
-        right,
-    };
+    out[index] = BinaryNode::Inner { bounds, left, right };
     index
 }
 
@@ -224,14 +260,13 @@ fn collapse(binary: &[BinaryNode], index: usize, nodes: &mut Vec<Node4>) -> u32 
     for (lane, &c) in lanes.iter().enumerate() {
         let b = binary[c].bounds();
         for a in 0..3 {
-            node.boxes.min[a][lane] = b.min[a];
-            node.boxes.max[a][lane] = b.max[a];
+            node.boxes.planes[a][lane] = b.min[a];
+            node.boxes.planes[3 + a][lane] = b.max[a];
         }
         node.valid |= 1 << lane;
         match binary[c] {
             BinaryNode::Leaf { start, count, .. } => {
-                node.child[lane] = start as u32;
-                node.count[lane] = count as u32;
+                node.child[lane] = leaf_entry(start, count);
             }
             BinaryNode::Inner { .. } => {
                 node.child[lane] = collapse(binary, c, nodes);
@@ -291,15 +326,7 @@ impl Bvh {
     }
 
     #[inline]
-    fn test(
-        &self,
-        world: &World,
-        i: usize,
-        ray: &Ray,
-        tmin: f32,
-        tmax: f32,
-        stats: &mut RayStats,
-    ) -> Option<f32> {
+    fn test(&self, world: &World, i: usize, ray: &Ray, tmin: f32, tmax: f32, stats: &mut RayStats) -> Option<f32> {
         let p = self.prims[i];
         if p.shape() == Shape::Triangle {
             stats.intersections += 1;
@@ -311,14 +338,7 @@ impl Bvh {
 }
 
 impl Accelerator for Bvh {
-    fn intersect(
-        &self,
-        world: &World,
-        ray: &Ray,
-        tmin: f32,
-        tmax: f32,
-        stats: &mut RayStats,
-    ) -> Option<Hit> {
+    fn intersect(&self, world: &World, ray: &Ray, tmin: f32, tmax: f32, stats: &mut RayStats) -> Option<Hit> {
         let mut best: Option<Hit> = None;
         let mut t_best = tmax;
         for &p in &self.planes {
@@ -331,40 +351,32 @@ impl Accelerator for Bvh {
             return best;
         }
         let slab = SlabRay::new(ray.origin, ray.direction);
+        let boxes = BoxTester::new(&slab);
         // Boxes are culled against the best hit widened by the rounding of
         // the hit distances themselves (which grows with the origin's
         // coordinates): two coplanar primitives whose computed t differ by
         // an ulp are both tested, so the nearest is the one brute force finds.
-        let origin_slack =
-            ray.origin.abs().max_element() * (32.0 * f32::EPSILON) / ray.direction.length();
+        let origin_slack = ray.origin.abs().max_element() * (32.0 * f32::EPSILON) / ray.direction.length();
         let widen = |t: f32| t + t.abs() * (32.0 * f32::EPSILON) + origin_slack;
-        // Entries: a node index, or LEAF_BIT | (node * 4 + lane).
-        let mut stack = [(0u32, 0f32); STACK];
-        let mut top = 1;
-        stack[0] = (0, tmin);
-        while top > 0 {
-            top -= 1;
-            let (entry, near) = stack[top];
+        // Entries: a node index, or a leaf (see `leaf_entry`).
+        let mut stack = Stack::<(u32, f32)>::new();
+        stack.push((0, tmin));
+        while let Some((entry, near)) = stack.pop() {
             if near > widen(t_best) {
                 continue;
             }
             if entry & LEAF_BIT != 0 {
-                let (n, lane) = (((entry & !LEAF_BIT) >> 2) as usize, (entry & 3) as usize);
-                let node = &self.nodes[n];
-                let first = node.child[lane] as usize;
-                for i in first..first + node.count[lane] as usize {
+                let (first, count) = leaf_range(entry);
+                for i in first..first + count {
                     if let Some(t) = self.test(world, i, ray, tmin, t_best, stats) {
                         t_best = t;
-                        best = Some(Hit {
-                            t,
-                            prim: self.prims[i],
-                        });
+                        best = Some(Hit { t, prim: self.prims[i] });
                     }
                 }
                 continue;
             }
             let node = &self.nodes[entry as usize];
-            let (dist, mask) = intersect4(&node.boxes, &slab, tmin, widen(t_best));
+            let (dist, mask) = boxes.test(&node.boxes, tmin, widen(t_best));
             let mut mask = mask & node.valid;
             // Hit lanes sorted far to near, pushed so the nearest pops first.
             let mut order = [(0u32, 0f32); 4];
@@ -372,11 +384,7 @@ impl Accelerator for Bvh {
             while mask != 0 {
                 let lane = mask.trailing_zeros() as usize;
                 mask &= mask - 1;
-                let e = if node.count[lane] > 0 {
-                    LEAF_BIT | (entry << 2) | lane as u32
-                } else {
-                    node.child[lane]
-                };
+                let e = node.child[lane];
                 let mut j = k;
                 while j > 0 && order[j - 1].1 < dist[lane] {
                     order[j] = order[j - 1];
@@ -385,20 +393,14 @@ impl Accelerator for Bvh {
                 order[j] = (e, dist[lane]);
                 k += 1;
             }
-            stack[top..top + k].copy_from_slice(&order[..k]);
-            top += k;
+            for &o in &order[..k] {
+                stack.push(o);
+            }
         }
         best
     }
 
-    fn occluded(
-        &self,
-        world: &World,
-        ray: &Ray,
-        tmin: f32,
-        tmax: f32,
-        stats: &mut RayStats,
-    ) -> bool {
+    fn occluded(&self, world: &World, ray: &Ray, tmin: f32, tmax: f32, stats: &mut RayStats) -> bool {
         for &p in &self.planes {
             if world.intersect_prim(p, ray, tmin, tmax, stats).is_some() {
                 return true;
@@ -408,29 +410,28 @@ impl Accelerator for Bvh {
             return false;
         }
         let slab = SlabRay::new(ray.origin, ray.direction);
-        let origin_slack =
-            ray.origin.abs().max_element() * (32.0 * f32::EPSILON) / ray.direction.length();
+        let boxes = BoxTester::new(&slab);
+        let origin_slack = ray.origin.abs().max_element() * (32.0 * f32::EPSILON) / ray.direction.length();
         let t_limit = tmax + tmax.abs() * (32.0 * f32::EPSILON) + origin_slack;
-        let mut stack = [0u32; STACK];
-        let mut top = 1;
-        while top > 0 {
-            top -= 1;
-            let node = &self.nodes[stack[top] as usize];
-            let (_, mask) = intersect4(&node.boxes, &slab, tmin, t_limit);
+        let mut stack = Stack::<u32>::new();
+        stack.push(0);
+        while let Some(entry) = stack.pop() {
+            let node = &self.nodes[entry as usize];
+            let (_, mask) = boxes.test(&node.boxes, tmin, t_limit);
             let mut mask = mask & node.valid;
             while mask != 0 {
                 let lane = mask.trailing_zeros() as usize;
                 mask &= mask - 1;
-                if node.count[lane] > 0 {
-                    let first = node.child[lane] as usize;
-                    for i in first..first + node.count[lane] as usize {
+                let e = node.child[lane];
+                if e & LEAF_BIT != 0 {
+                    let (first, count) = leaf_range(e);
+                    for i in first..first + count {
                         if self.test(world, i, ray, tmin, tmax, stats).is_some() {
                             return true;
                         }
                     }
                 } else {
-                    stack[top] = node.child[lane];
-                    top += 1;
+                    stack.push(e);
                 }
             }
         }

@@ -276,14 +276,7 @@ fn overlaps(world: &World, p: PrimRef, cell: &Aabb) -> bool {
 }
 
 impl Accelerator for Grid {
-    fn intersect(
-        &self,
-        world: &World,
-        ray: &Ray,
-        tmin: f32,
-        tmax: f32,
-        stats: &mut RayStats,
-    ) -> Option<Hit> {
+    fn intersect(&self, world: &World, ray: &Ray, tmin: f32, tmax: f32, stats: &mut RayStats) -> Option<Hit> {
         let mut best: Option<Hit> = None;
         let mut t_best = tmax;
         for &p in &self.planes {
@@ -314,14 +307,7 @@ impl Accelerator for Grid {
         best
     }
 
-    fn occluded(
-        &self,
-        world: &World,
-        ray: &Ray,
-        tmin: f32,
-        tmax: f32,
-        stats: &mut RayStats,
-    ) -> bool {
+    fn occluded(&self, world: &World, ray: &Ray, tmin: f32, tmax: f32, stats: &mut RayStats) -> bool {
         for &p in &self.planes {
             if world.intersect_prim(p, ray, tmin, tmax, stats).is_some() {
                 return true;

@@ -38,15 +38,12 @@ impl GridGeometry {
     /// Linear index of cell (i, j, k): x fastest.
     #[inline]
     pub fn linear(&self, c: [u32; 3]) -> usize {
-        (c[0] as usize)
-            + self.cells[0] as usize * (c[1] as usize + self.cells[1] as usize * c[2] as usize)
+        (c[0] as usize) + self.cells[0] as usize * (c[1] as usize + self.cells[1] as usize * c[2] as usize)
     }
 
     pub fn cell_bounds(&self, c: [u32; 3]) -> Aabb {
-        let lo =
-            self.bounds.min + Vec3::new(c[0] as f32, c[1] as f32, c[2] as f32) * self.cell_size;
-        let hi = self.bounds.min
-            + Vec3::new((c[0] + 1) as f32, (c[1] + 1) as f32, (c[2] + 1) as f32) * self.cell_size;
+        let lo = self.bounds.min + Vec3::new(c[0] as f32, c[1] as f32, c[2] as f32) * self.cell_size;
+        let hi = self.bounds.min + Vec3::new((c[0] + 1) as f32, (c[1] + 1) as f32, (c[2] + 1) as f32) * self.cell_size;
         // The last cell ends exactly on the box, whatever the rounding.
         let hi = Vec3::select(
             glam::BVec3::new(
@@ -132,10 +129,7 @@ impl GridWalk {
         let Some((t0, t1)) = g.bounds.clip(ray, tmin, tmax) else {
             return walk;
         };
-        if t0.partial_cmp(&t1) == Some(std::cmp::Ordering::Greater)
-            || t0.is_nan()
-            || t0.is_infinite()
-        {
+        if t0.partial_cmp(&t1) == Some(std::cmp::Ordering::Greater) || t0.is_nan() || t0.is_infinite() {
             return walk;
         }
         // Which face was crossed to enter: the axis with the latest slab
@@ -146,11 +140,7 @@ impl GridWalk {
         for a in 0..3 {
             let d = ray.direction[a];
             if d != 0.0 {
-                let face = if d > 0.0 {
-                    g.bounds.min[a]
-                } else {
-                    g.bounds.max[a]
-                };
+                let face = if d > 0.0 { g.bounds.min[a] } else { g.bounds.max[a] };
                 let t = (face - ray.origin[a]) / d;
                 if t > latest {
                     latest = t;
@@ -204,11 +194,7 @@ impl Iterator for GridWalk {
         }
         let crossing = self.t_next[axis];
         let item = CellStep {
-            cell: [
-                self.cell[0] as u32,
-                self.cell[1] as u32,
-                self.cell[2] as u32,
-            ],
+            cell: [self.cell[0] as u32, self.cell[1] as u32, self.cell[2] as u32],
             t_enter: self.t,
             t_exit: crossing.min(self.t_end).max(self.t),
             entered_normal: self.normal,
@@ -250,8 +236,7 @@ mod tests {
     fn origin() -> impl Strategy<Value = Vec3> {
         prop_oneof![
             // On cell faces of the grid below (unit cells from -2).
-            (-3i32..=3, -3i32..=3, -3i32..=3)
-                .prop_map(|(x, y, z)| Vec3::new(x as f32, y as f32, z as f32)),
+            (-3i32..=3, -3i32..=3, -3i32..=3).prop_map(|(x, y, z)| Vec3::new(x as f32, y as f32, z as f32)),
             vec3(-4.0..4.0),
         ]
     }
