@@ -325,7 +325,7 @@ impl Bvh {
             + self.tris.len() * std::mem::size_of::<Triangle>()
     }
 
-    #[inline]
+    #[inline(always)]
     fn test(&self, world: &World, i: usize, ray: &Ray, tmin: f32, tmax: f32, stats: &mut RayStats) -> Option<f32> {
         let p = self.prims[i];
         if p.shape() == Shape::Triangle {

@@ -171,19 +171,27 @@ mod sse {
             }
         }
 
-        /// The octant test; only for oblique rays.
+        /// The octant test; only for oblique rays. Written out per axis so
+        /// the ray stays in registers across the whole traversal.
         #[inline(always)]
         pub fn intersect4_octant(&self, b: &Boxes4, tmin: f32, tmax: f32) -> ([f32; 4], u32) {
-            // SAFETY: SSE baseline; `planes` rows are 16-byte aligned.
+            // SAFETY: SSE baseline; `planes` rows are 16-byte aligned and the
+            // plane indices are below 6.
             unsafe {
                 let p = b.planes.as_ptr() as *const f32;
-                let load = |i: usize| _mm_load_ps(p.add(4 * i));
-                let mut near = _mm_set1_ps(tmin);
-                let mut far = _mm_set1_ps(tmax);
-                for a in 0..3 {
-                    near = _mm_max_ps(near, _mm_mul_ps(_mm_sub_ps(load(self.near_plane[a]), self.o[a]), self.inv[a]));
-                    far = _mm_min_ps(far, _mm_mul_ps(_mm_sub_ps(load(self.far_plane[a]), self.o[a]), self.inv[a]));
-                }
+                let [n0, n1, n2] = self.near_plane;
+                let [f0, f1, f2] = self.far_plane;
+                let [ox, oy, oz] = self.o;
+                let [ix, iy, iz] = self.inv;
+                let nx = _mm_mul_ps(_mm_sub_ps(_mm_load_ps(p.add(4 * n0)), ox), ix);
+                let ny = _mm_mul_ps(_mm_sub_ps(_mm_load_ps(p.add(4 * n1)), oy), iy);
+                let nz = _mm_mul_ps(_mm_sub_ps(_mm_load_ps(p.add(4 * n2)), oz), iz);
+                let fx = _mm_mul_ps(_mm_sub_ps(_mm_load_ps(p.add(4 * f0)), ox), ix);
+                let fy = _mm_mul_ps(_mm_sub_ps(_mm_load_ps(p.add(4 * f1)), oy), iy);
+                let fz = _mm_mul_ps(_mm_sub_ps(_mm_load_ps(p.add(4 * f2)), oz), iz);
+                // Same order as the scalar loop: start, then x, y, z.
+                let near = _mm_max_ps(_mm_max_ps(_mm_max_ps(_mm_set1_ps(tmin), nx), ny), nz);
+                let far = _mm_min_ps(_mm_min_ps(_mm_min_ps(_mm_set1_ps(tmax), fx), fy), fz);
                 Self::finish(near, far, _mm_castsi128_ps(_mm_set1_epi32(-1)))
             }
         }

@@ -1,0 +1,102 @@
+#!/usr/bin/env bash
+# Our tracers against Intel Embree 3 on the same machine, the same meshes and
+# the very same rays, in one invocation.
+#
+#   bench/vs-embree.sh [REPEAT] [SCALE]
+#
+# Builds embree_bench (../shared/tools/embree-bench; installs libembree-dev if
+# missing), writes the synthetic meshes with its gen_meshes.py into a
+# temporary folder (SCALE multiplies their triangle counts; 1 = the reference
+# 1M-triangle meshes), writes the primary and bounce ray files of the four
+# reference cameras at 1024x1024 with Embree's hits, traces them with
+# gridtrace's grid (--grid auto) and BVH, and prints one Markdown table.
+# Per-core rates are rays per CPU-second of the tracing threads, medians of
+# REPEAT passes after a warm-up; Embree's figure is rtcIntersect1 (mode 1,
+# its default HIGH-quality build), its build figure MEDIUM on one thread.
+set -euo pipefail
+here=$(cd "$(dirname "$0")/.." && pwd)
+shared=${GRIDTRACE_SHARED:-$(cd "$here/.." && pwd)/shared}
+tool="$shared/tools/embree-bench"
+rep=${1:-5}
+scale=${2:-1}
+work=$(mktemp -d "${TMPDIR:-/tmp}/vs-embree.XXXXXX")
+trap 'rm -rf "$work"' EXIT
+
+if ! [ -e /usr/include/embree3/rtcore.h ]; then
+    apt-get update -qq && apt-get install -y -qq libembree-dev >/dev/null
+fi
+EMBREE_BENCH_DIR="$work/eb" "$tool/build.sh" >&2
+eb="$work/eb/embree_bench"
+python3 "$tool/gen_meshes.py" "$work" --scale "$scale" >&2
+ln -s "$shared/scenes/meshes/stanford-bunny.obj" "$work/bunny.obj"
+cargo build --release --quiet --manifest-path "$here/Cargo.toml"
+gt="$here/target/release/gridtrace"
+
+log="$work/log"
+: > "$log"
+run() { # name, camera args...
+    local name=$1; shift
+    echo "# scene=$name" >> "$log"
+    "$eb" --obj "$work/$name.obj" --size 1024x1024 "$@" --quality high,medium --modes 1 --incoherent \
+        --repeat "$rep" --write-rays "$work/$name" >> "$log"
+    for rays in primary bounce; do
+        for accel in "--grid auto" "--accel bvh"; do
+            echo "# ours scene=$name" >> "$log"
+            # shellcheck disable=SC2086
+            "$gt" bench --obj "$work/$name.obj" --rays "$work/$name-$rays.rays" $accel --repeat "$rep" >> "$log"
+        done
+    done
+}
+run bunny   --pos -0.0168,0.11,0.25 --dir 0,0,-1    --fov 45
+run sphere  --pos 0,0,3             --dir 0,0,-1    --fov 45
+run terrain --pos 0,1.3,1.3         --dir 0,-0.9,-1 --fov 50
+run stadium --pos 0,0.5,5           --dir 0,-0.1,-1 --fov 45
+
+python3 - "$log" <<'PY'
+import sys, math
+rows, embree, builds, scene = [], {}, {}, None
+ours = {}
+def kv(line):
+    return dict(w.split("=", 1) for w in line.split()[1:] if "=" in w)
+for line in open(sys.argv[1]):
+    line = line.strip()
+    if line.startswith("# scene="):
+        scene = line.split("=", 1)[1]
+    elif line.startswith("# ours scene="):
+        scene = line.split("=", 1)[1]
+    elif line.startswith("build quality="):
+        d = kv(line)
+        if d["quality"] == "medium" and d["threads"] == "1":
+            builds[scene] = float(d["wall_ms_best"])
+    elif line.startswith("trace quality="):
+        d = kv(line)
+        if d["query"] == "closest" and d["threads"] == "1" and d["mode"] == "1":
+            embree[(scene, d["rays"])] = float(d["mrays_per_core_cpu_median"])
+    elif line.startswith("build accel="):
+        cur_build = kv(line)
+    elif line.startswith("trace accel="):
+        d = kv(line)
+        key = (scene, d["rays"], d["accel"])
+        entry = ours.setdefault(key, {"build": cur_build})
+        entry[d["threads"]] = d
+    elif line.startswith("memory "):
+        pass
+print("| mesh | rays | accel | ours Mrays/s/core | Embree rtcIntersect1 Mrays/s/core | ratio | 2 threads / 1 (wall) | build ms ours | Embree MEDIUM 1T ms | bytes/tri | mismatches |")
+print("|---|---|---|---|---|---|---|---|---|---|---|")
+ratios = {}
+for (scene, rays, accel), e in ours.items():
+    one = e["1"]
+    two = e.get("2", one)
+    r = float(one["mrays_per_core_cpu_median"])
+    emb = embree.get((scene, rays), float("nan"))
+    ratio = r / emb
+    ratios.setdefault((accel, rays), []).append((scene, ratio))
+    speed2 = float(two["mrays_wall_median"]) / float(one["mrays_wall_median"])
+    b = e["build"]
+    print(f"| {scene} | {rays} | {accel} | {r:.2f} | {emb:.2f} | {ratio:.2f} | {speed2:.2f} | {float(b['wall_ms_best']):.1f} | {builds.get(scene, float('nan')):.1f} | {float(b['bytes_per_triangle']):.1f} | {one['mismatches']} |")
+print()
+for (accel, rays), lst in sorted(ratios.items()):
+    gm3 = [r for s, r in lst if s in ("bunny", "sphere", "terrain")]
+    g = math.exp(sum(map(math.log, gm3)) / len(gm3)) if gm3 else float("nan")
+    print(f"- {accel} {rays}: geometric mean ratio over bunny, sphere, terrain = {g:.2f}; " + ", ".join(f"{s} {r:.2f}" for s, r in lst))
+PY
