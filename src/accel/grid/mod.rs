@@ -31,7 +31,7 @@ pub const MAX_CELLS: u64 = 64 << 20;
 /// Largest resolution `-grid auto` picks along one axis.
 const AUTO_MAX_AXIS: u32 = 512;
 /// Cells per primitive `-grid auto` aims for.
-pub const AUTO_CELLS_PER_PRIM: f32 = 4.0;
+pub const AUTO_CELLS_PER_PRIM: f32 = 2.0;
 
 #[derive(Clone, Debug)]
 pub struct Grid {
