@@ -227,10 +227,14 @@ mod tests {
     #[test]
     fn png_and_exr_decode_to_what_was_written() {
         let px = [Vec3::new(0.25, 0.5, 1.0), Vec3::new(2.5, 0.0, 0.125)];
-        let png = image::load_from_memory(&encode(ImageFormat::Png, 2, 1, &px).unwrap()).unwrap().to_rgb8();
+        let png = image::load_from_memory(&encode(ImageFormat::Png, 2, 1, &px).unwrap())
+            .unwrap()
+            .to_rgb8();
         assert_eq!(png.as_raw(), &to_rgb8(&px));
         // EXR keeps the linear floats, above 1 included.
-        let exr = image::load_from_memory(&encode(ImageFormat::Exr, 2, 1, &px).unwrap()).unwrap().to_rgb32f();
+        let exr = image::load_from_memory(&encode(ImageFormat::Exr, 2, 1, &px).unwrap())
+            .unwrap()
+            .to_rgb32f();
         let floats: Vec<f32> = px.iter().flat_map(|c| c.to_array()).collect();
         assert_eq!(exr.as_raw(), &floats);
     }

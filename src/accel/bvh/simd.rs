@@ -291,7 +291,13 @@ mod tests {
         prop_assert_eq!(a.1, b.1, "masks differ");
         for l in 0..4 {
             if a.1 & (1 << l) != 0 {
-                prop_assert!(a.0[l].to_bits() == b.0[l].to_bits(), "lane {} near {} vs {}", l, a.0[l], b.0[l]);
+                prop_assert!(
+                    a.0[l].to_bits() == b.0[l].to_bits(),
+                    "lane {} near {} vs {}",
+                    l,
+                    a.0[l],
+                    b.0[l]
+                );
             }
         }
         Ok(())
