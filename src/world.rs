@@ -125,6 +125,28 @@ impl World {
         }
     }
 
+    /// The nearest plane hit in `(tmin, tmax)`. Planes are unbounded, so
+    /// every accelerator tests them all for every ray, before its structure.
+    #[inline]
+    pub fn closest_plane(&self, ray: &Ray, tmin: f32, tmax: f32, stats: &mut RayStats) -> Option<Hit> {
+        let mut best = None;
+        let mut t_best = tmax;
+        for p in self.plane_prims() {
+            if let Some(t) = self.intersect_prim(p, ray, tmin, t_best, stats) {
+                t_best = t;
+                best = Some(Hit { t, prim: p });
+            }
+        }
+        best
+    }
+
+    /// Whether any plane is hit in `(tmin, tmax)`.
+    #[inline]
+    pub fn any_plane(&self, ray: &Ray, tmin: f32, tmax: f32, stats: &mut RayStats) -> bool {
+        self.plane_prims()
+            .any(|p| self.intersect_prim(p, ray, tmin, tmax, stats).is_some())
+    }
+
     /// Unit geometric normal at the hit, oriented as the primitive defines it
     /// (sphere outward, triangle by its winding, plane as written).
     pub fn normal_at(&self, hit: &Hit, ray: &Ray) -> Vec3 {

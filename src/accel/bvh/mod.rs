@@ -63,7 +63,6 @@ pub struct Bvh {
     prims: Vec<PrimRef>,
     /// `tris[i]` is the triangle of `prims[i]` when that is a triangle.
     tris: Vec<Triangle>,
-    planes: Vec<PrimRef>,
 }
 
 /// The traversal stack: fixed size, on the machine stack, never
@@ -130,7 +129,9 @@ fn area(b: &Aabb) -> f32 {
 }
 
 fn build_binary(items: &mut [Item], start: usize, depth: usize, out: &mut Vec<BinaryNode>) -> usize {
-    let bounds = items.iter().fold(Aabb::EMPTY, |b, it| b.union(it.bounds));
+    let (bounds, cb) = items.iter().fold((Aabb::EMPTY, Aabb::EMPTY), |(b, c), it| {
+        (b.union(it.bounds), c.grow(it.centroid))
+    });
     let n = items.len();
     let leaf = |out: &mut Vec<BinaryNode>| {
         out.push(BinaryNode::Leaf {
@@ -143,23 +144,27 @@ fn build_binary(items: &mut [Item], start: usize, depth: usize, out: &mut Vec<Bi
     if n <= 2 {
         return leaf(out);
     }
-    let cb = items.iter().fold(Aabb::EMPTY, |b, it| b.grow(it.centroid));
     let extent = cb.extent();
     // Best SAH split over every axis and bin boundary.
     let mut best: Option<(f32, usize, usize)> = None; // (cost, axis, split bin)
     if depth < MAX_DEPTH {
+        // One pass bins the items along all three axes at once; the bin
+        // index is computed exactly as `partition` below recomputes it.
+        let scale = Vec3::select(extent.cmpgt(Vec3::ZERO), Vec3::splat(BINS as f32) / extent, Vec3::ZERO);
+        let mut counts = [[0usize; BINS]; 3];
+        let mut boxes = [[Aabb::EMPTY; BINS]; 3];
+        for it in items.iter() {
+            for axis in 0..3 {
+                let b = (((it.centroid[axis] - cb.min[axis]) * scale[axis]) as usize).min(BINS - 1);
+                counts[axis][b] += 1;
+                boxes[axis][b] = boxes[axis][b].union(it.bounds);
+            }
+        }
         for axis in 0..3 {
             if extent[axis] <= 0.0 {
                 continue;
             }
-            let scale = BINS as f32 / extent[axis];
-            let mut counts = [0usize; BINS];
-            let mut boxes = [Aabb::EMPTY; BINS];
-            for it in items.iter() {
-                let b = (((it.centroid[axis] - cb.min[axis]) * scale) as usize).min(BINS - 1);
-                counts[b] += 1;
-                boxes[b] = boxes[b].union(it.bounds);
-            }
+            let (counts, boxes) = (&counts[axis], &boxes[axis]);
             let mut right_area = [0f32; BINS];
             let mut right_count = [0usize; BINS];
             let (mut acc, mut cnt) = (Aabb::EMPTY, 0);
@@ -237,23 +242,33 @@ fn partition(items: &mut [Item], left: impl Fn(&Item) -> bool) -> usize {
 /// Turns binary node `index` into a 4-wide node by pulling up grandchildren,
 /// always opening the child with the largest surface area.
 fn collapse(binary: &[BinaryNode], index: usize, nodes: &mut Vec<Node4>) -> u32 {
-    let mut lanes: Vec<usize> = match &binary[index] {
-        BinaryNode::Inner { left, right, .. } => vec![*left, *right],
-        BinaryNode::Leaf { .. } => vec![index],
+    let mut lane_store = [0usize; 4];
+    let mut len = match &binary[index] {
+        BinaryNode::Inner { left, right, .. } => {
+            lane_store[0] = *left;
+            lane_store[1] = *right;
+            2
+        }
+        BinaryNode::Leaf { .. } => {
+            lane_store[0] = index;
+            1
+        }
     };
-    while lanes.len() < 4 {
-        let open = lanes
+    while len < 4 {
+        let open = lane_store[..len]
             .iter()
             .enumerate()
             .filter(|(_, c)| matches!(binary[**c], BinaryNode::Inner { .. }))
             .max_by(|a, b| area(&binary[*a.1].bounds()).total_cmp(&area(&binary[*b.1].bounds())))
             .map(|(i, _)| i);
         let Some(i) = open else { break };
-        if let BinaryNode::Inner { left, right, .. } = binary[lanes[i]] {
-            lanes[i] = left;
-            lanes.push(right);
+        if let BinaryNode::Inner { left, right, .. } = binary[lane_store[i]] {
+            lane_store[i] = left;
+            lane_store[len] = right;
+            len += 1;
         }
     }
+    let lanes = &lane_store[..len];
     let me = nodes.len();
     nodes.push(Node4::default());
     let mut node = Node4::default();
@@ -305,12 +320,7 @@ impl Bvh {
                 _ => Triangle::new(Vec3::ZERO, Vec3::ZERO, Vec3::ZERO, false),
             })
             .collect();
-        Bvh {
-            nodes,
-            prims,
-            tris,
-            planes: world.plane_prims().collect(),
-        }
+        Bvh { nodes, prims, tris }
     }
 
     pub fn node_count(&self) -> usize {
@@ -339,14 +349,8 @@ impl Bvh {
 
 impl Accelerator for Bvh {
     fn intersect(&self, world: &World, ray: &Ray, tmin: f32, tmax: f32, stats: &mut RayStats) -> Option<Hit> {
-        let mut best: Option<Hit> = None;
-        let mut t_best = tmax;
-        for &p in &self.planes {
-            if let Some(t) = world.intersect_prim(p, ray, tmin, t_best, stats) {
-                t_best = t;
-                best = Some(Hit { t, prim: p });
-            }
-        }
+        let mut best = world.closest_plane(ray, tmin, tmax, stats);
+        let mut t_best = best.map_or(tmax, |h| h.t);
         if self.nodes.is_empty() {
             return best;
         }
@@ -401,10 +405,8 @@ impl Accelerator for Bvh {
     }
 
     fn occluded(&self, world: &World, ray: &Ray, tmin: f32, tmax: f32, stats: &mut RayStats) -> bool {
-        for &p in &self.planes {
-            if world.intersect_prim(p, ray, tmin, tmax, stats).is_some() {
-                return true;
-            }
+        if world.any_plane(ray, tmin, tmax, stats) {
+            return true;
         }
         if self.nodes.is_empty() {
             return false;

@@ -39,8 +39,6 @@ pub struct Grid {
     /// Cell `c` holds `prims[cell_start[c]..cell_start[c + 1]]`.
     cell_start: Vec<u32>,
     prims: Vec<PrimRef>,
-    /// Unbounded primitives, tested for every ray.
-    planes: Vec<PrimRef>,
     /// Offsets turning a PrimRef into a dense index, for the mailbox.
     dense_offset: [u32; 3],
     dense_len: usize,
@@ -193,7 +191,6 @@ impl Grid {
             geometry,
             cell_start,
             prims,
-            planes: world.plane_prims().collect(),
             dense_offset: [0, t, t + s],
             dense_len: (t + s) as usize + world.ellipsoids.len(),
             mailbox: true,
@@ -220,7 +217,7 @@ impl Grid {
 
     /// Bytes the structure takes: the cell table and the references.
     pub fn memory_bytes(&self) -> usize {
-        self.cell_start.len() * 4 + self.prims.len() * 4 + self.planes.len() * 4
+        self.cell_start.len() * 4 + self.prims.len() * 4
     }
 
     /// Stored references over all cells (a primitive counts once per cell).
@@ -277,14 +274,8 @@ fn overlaps(world: &World, p: PrimRef, cell: &Aabb) -> bool {
 
 impl Accelerator for Grid {
     fn intersect(&self, world: &World, ray: &Ray, tmin: f32, tmax: f32, stats: &mut RayStats) -> Option<Hit> {
-        let mut best: Option<Hit> = None;
-        let mut t_best = tmax;
-        for &p in &self.planes {
-            if let Some(t) = world.intersect_prim(p, ray, tmin, t_best, stats) {
-                t_best = t;
-                best = Some(Hit { t, prim: p });
-            }
-        }
+        let mut best = world.closest_plane(ray, tmin, tmax, stats);
+        let mut t_best = best.map_or(tmax, |h| h.t);
         self.with_mailbox(|mut mailbox| {
             for step in self.geometry.walk(ray, tmin, t_best) {
                 stats.cells_traversed += 1;
@@ -308,10 +299,8 @@ impl Accelerator for Grid {
     }
 
     fn occluded(&self, world: &World, ray: &Ray, tmin: f32, tmax: f32, stats: &mut RayStats) -> bool {
-        for &p in &self.planes {
-            if world.intersect_prim(p, ray, tmin, tmax, stats).is_some() {
-                return true;
-            }
+        if world.any_plane(ray, tmin, tmax, stats) {
+            return true;
         }
         self.with_mailbox(|mut mailbox| {
             for step in self.geometry.walk(ray, tmin, tmax) {
