@@ -114,7 +114,7 @@ impl World {
     }
 
     /// One ray/primitive test, counted in `stats` whether or not it hits.
-    #[inline]
+    #[inline(always)]
     pub fn intersect_prim(&self, p: PrimRef, ray: &Ray, tmin: f32, tmax: f32, stats: &mut RayStats) -> Option<f32> {
         stats.intersections += 1;
         match p.shape() {

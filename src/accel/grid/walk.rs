@@ -62,12 +62,10 @@ impl GridGeometry {
         let rel = (p - self.bounds.min) / self.cell_size;
         let mut c = [0u32; 3];
         for a in 0..3 {
-            let v = rel[a].floor();
-            c[a] = if v.is_nan() || v < 0.0 {
-                0
-            } else {
-                (v as u32).min(self.cells[a] - 1)
-            };
+            // Truncation is floor for the non-negative values kept; `as`
+            // maps NaN to 0 (and saturates), and avoids a libm floor call.
+            let v = rel[a];
+            c[a] = if v > 0.0 { (v as u32).min(self.cells[a] - 1) } else { 0 };
         }
         c
     }
