@@ -59,8 +59,11 @@ impl Progress {
         };
         if self.terminal {
             let bar = state.bar.get_or_insert_with(|| {
-                let bar = ProgressBar::new(self.total);
-                if let Ok(style) = ProgressStyle::with_template("rendering [{bar:40}] {percent:>3}% eta {eta}") {
+                // Created late (after the quiet period): give it the real start so
+                // its rate and ETA are right.
+                let bar = ProgressBar::new(self.total).with_elapsed(self.start.elapsed());
+                if let Ok(style) = ProgressStyle::with_template("rendering [{bar:40}] {percent:>3}% {elapsed} elapsed")
+                {
                     bar.set_style(style.progress_chars("=> "));
                 }
                 bar
