@@ -185,6 +185,49 @@ pub fn suggest(name: &str, known: &[&str]) -> Option<String> {
         .map(|(_, k)| k.to_string())
 }
 
+/// Reads the `--flag value` words of a subcommand (bench, contact-sheet):
+/// one place for "expects a value" and "takes a number from lo to hi".
+pub struct FlagReader<'a> {
+    words: std::slice::Iter<'a, String>,
+    current: String,
+}
+
+impl<'a> FlagReader<'a> {
+    pub fn new(words: &'a [String]) -> Self {
+        FlagReader {
+            words: words.iter(),
+            current: String::new(),
+        }
+    }
+
+    /// The next flag as written and as normalised (`None` if it is not a flag).
+    pub fn next_flag(&mut self) -> Option<(String, Option<String>)> {
+        let w = self.words.next()?;
+        self.current = w.clone();
+        Some((w.clone(), normalize_flag(w)))
+    }
+
+    /// The value after the current flag.
+    pub fn value(&mut self, what: &str) -> Result<String> {
+        self.words
+            .next()
+            .cloned()
+            .ok_or_else(|| Error::Usage(format!("{} expects {what}", self.current)))
+    }
+
+    /// A number in `lo..=hi` after the current flag.
+    pub fn number<T>(&mut self, what: &str, lo: T, hi: T) -> Result<T>
+    where
+        T: std::str::FromStr + PartialOrd + std::fmt::Display + Copy,
+    {
+        let v = self.value(what)?;
+        v.parse::<T>()
+            .ok()
+            .filter(|n| *n >= lo && *n <= hi)
+            .ok_or_else(|| Error::Usage(format!("{} takes {what} from {lo} to {hi}, found `{v}`", self.current)))
+    }
+}
+
 struct Words<'a> {
     words: &'a [String],
     pos: usize,

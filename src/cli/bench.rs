@@ -7,7 +7,7 @@
 //! 8 f32 (origin, tnear, direction, tfar) and Embree's hit (f32 t, +inf for a
 //! miss; f32 unused; u32 triangle index). A slot with tfar < 0 is padding.
 
-use super::args::normalize_flag;
+use super::args::FlagReader;
 use crate::accel::grid::{Grid, auto_resolution};
 use crate::accel::{AccelKind, Accelerator, Built, Bvh, Linear};
 use crate::error::{Error, Result};
@@ -88,14 +88,10 @@ fn parse(words: &[String]) -> Result<BenchArgs> {
     let mut query = Query::Closest;
     let mut threads = None;
     let mut repeat = 5;
-    let mut it = words.iter();
-    while let Some(w) = it.next() {
-        let mut value = |what: &str| {
-            it.next()
-                .cloned()
-                .ok_or_else(|| Error::Usage(format!("{w} expects {what}")))
-        };
-        match normalize_flag(w).as_deref() {
+    let mut flags = FlagReader::new(words);
+    while let Some((w, name)) = flags.next_flag() {
+        let mut value = |what: &str| flags.value(what);
+        match name.as_deref() {
             Some("obj") => obj = Some(PathBuf::from(value("an .obj file")?)),
             Some("rays") => rays = Some(PathBuf::from(value("a .rays file")?)),
             Some("accel") => {
@@ -127,22 +123,8 @@ fn parse(words: &[String]) -> Result<BenchArgs> {
                     }
                 }
             }
-            Some("threads") => {
-                threads = Some(
-                    value("a count")?
-                        .parse()
-                        .ok()
-                        .filter(|&n: &usize| (1..=1024).contains(&n))
-                        .ok_or_else(|| Error::Usage("--threads takes a count from 1 to 1024".into()))?,
-                )
-            }
-            Some("repeat") => {
-                repeat = value("a count")?
-                    .parse()
-                    .ok()
-                    .filter(|&n: &usize| (1..=1000).contains(&n))
-                    .ok_or_else(|| Error::Usage("--repeat takes a count from 1 to 1000".into()))?
-            }
+            Some("threads") => threads = Some(flags.number("a count", 1usize, 1024)?),
+            Some("repeat") => repeat = flags.number("a count", 1usize, 1000)?,
             _ => return Err(Error::Usage(format!("bench: unknown argument `{w}`"))),
         }
     }

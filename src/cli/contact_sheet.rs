@@ -28,31 +28,14 @@ fn parse(words: &[String]) -> Result<SheetArgs> {
         columns: 10,
     };
     let mut scenes = None;
-    let mut it = words.iter();
-    while let Some(w) = it.next() {
-        let mut value = |what: &str| {
-            it.next()
-                .cloned()
-                .ok_or_else(|| Error::Usage(format!("{w} expects {what}")))
-        };
-        match super::args::normalize_flag(w).as_deref() {
-            Some("scenes") => scenes = Some(PathBuf::from(value("the course scenes folder")?)),
-            Some("output" | "o") => a.output = PathBuf::from(value("a .png file")?),
-            Some("keep") => a.keep = Some(PathBuf::from(value("a folder for the images")?)),
-            Some("thumb") => {
-                a.thumb = value("a size in pixels")?
-                    .parse()
-                    .ok()
-                    .filter(|t| (16..=1024).contains(t))
-                    .ok_or_else(|| Error::Usage("--thumb takes a size from 16 to 1024".into()))?
-            }
-            Some("columns") => {
-                a.columns = value("a count")?
-                    .parse()
-                    .ok()
-                    .filter(|c| (1..=100).contains(c))
-                    .ok_or_else(|| Error::Usage("--columns takes a count from 1 to 100".into()))?
-            }
+    let mut flags = super::args::FlagReader::new(words);
+    while let Some((w, name)) = flags.next_flag() {
+        match name.as_deref() {
+            Some("scenes") => scenes = Some(PathBuf::from(flags.value("the course scenes folder")?)),
+            Some("output" | "o") => a.output = PathBuf::from(flags.value("a .png file")?),
+            Some("keep") => a.keep = Some(PathBuf::from(flags.value("a folder for the images")?)),
+            Some("thumb") => a.thumb = flags.number("a size in pixels", 16, 1024)?,
+            Some("columns") => a.columns = flags.number("a count", 1, 100)?,
             _ => {
                 return Err(Error::Usage(format!("contact-sheet: unknown argument `{w}`")));
             }
