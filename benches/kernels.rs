@@ -1,5 +1,6 @@
-//! Micro-benchmarks of the hot kernels: one ray/triangle test, one 4-wide
-//! ray/box test (SIMD and scalar), one 3DDDA step.
+//! Micro-benchmarks of the hot kernels: one ray/triangle test, four at once
+//! (SSE block), one 4-wide and one 8-wide ray/box test (SIMD and scalar),
+//! one 3DDDA step.
 //!
 //! `cargo bench --bench kernels`. Wall times on this shared machine are
 //! noisy; compare runs made back to back, or count instructions with
@@ -7,7 +8,7 @@
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use glam::Vec3;
-use gridtrace::accel::bvh::{BoxTester, Boxes4, SlabRay, intersect4_scalar};
+use gridtrace::accel::bvh::{BoxTest, Boxes, OctantTest, Ray4, SlabRay, Tri4, intersect_scalar};
 use gridtrace::accel::grid::GridGeometry;
 use gridtrace::geometry::{Aabb, Ray, Triangle};
 use std::hint::black_box;
@@ -28,21 +29,41 @@ fn kernels(c: &mut Criterion) {
         b.iter(|| black_box(&tri).intersect(black_box(&miss), 0.0, f32::INFINITY))
     });
 
-    let mut boxes = Boxes4::default();
-    for lane in 0..4 {
-        let o = lane as f32 - 1.5;
-        for a in 0..3 {
-            boxes.planes[a][lane] = o - 0.4;
-            boxes.planes[3 + a][lane] = o + 0.4;
+    let block = Tri4::new(&[tri; 4]);
+    let hit4 = Ray4::new(&hit);
+    c.bench_function("ray/4 triangles (SSE block, hit)", |b| {
+        b.iter(|| black_box(&block).intersect(black_box(&hit4), 0.0, f32::INFINITY))
+    });
+
+    fn diagonal_boxes<const W: usize>() -> Boxes<W> {
+        let mut boxes = Boxes::<W>::EMPTY;
+        for lane in 0..W {
+            let o = lane as f32 * 4.0 / W as f32 - 1.5;
+            boxes.set(lane, Vec3::splat(o - 0.4), Vec3::splat(o + 0.4));
         }
+        boxes
     }
+    let (boxes4, boxes8) = (diagonal_boxes::<4>(), diagonal_boxes::<8>());
     let slab = SlabRay::new(Vec3::new(-5.0, -4.9, -5.1), Vec3::new(1.0, 1.0, 1.0).normalize());
-    let tester = BoxTester::new(&slab);
-    c.bench_function("ray/4 boxes (SIMD octant)", |b| {
-        b.iter(|| black_box(&tester).test(black_box(&boxes), 0.0, f32::INFINITY))
+    let octant = OctantTest::<0>::new(&slab);
+    c.bench_function("ray/4 boxes (SSE octant)", |b| {
+        b.iter(|| black_box(&octant).test(black_box(&boxes4), 0.0, f32::INFINITY))
     });
     c.bench_function("ray/4 boxes (scalar general)", |b| {
-        b.iter(|| intersect4_scalar(black_box(&boxes), black_box(&slab), 0.0, f32::INFINITY))
+        b.iter(|| intersect_scalar(black_box(&boxes4), black_box(&slab), 0.0, f32::INFINITY))
+    });
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: AVX2 detected. Called from code compiled without AVX2
+        // the intrinsics are not inlined: this measures the kernel plus
+        // calls, an upper bound.
+        let avx = unsafe { gridtrace::accel::bvh::Avx2::new(octant) };
+        c.bench_function("ray/8 boxes (AVX2 octant, not inlined)", |b| {
+            b.iter(|| black_box(&avx).test(black_box(&boxes8), 0.0, f32::INFINITY))
+        });
+    }
+    c.bench_function("ray/8 boxes (scalar general)", |b| {
+        b.iter(|| intersect_scalar(black_box(&boxes8), black_box(&slab), 0.0, f32::INFINITY))
     });
 
     let grid = GridGeometry::new(Aabb::new(Vec3::splat(-1.0), Vec3::splat(1.0)), [64, 64, 64]);

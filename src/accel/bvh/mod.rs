@@ -3,15 +3,25 @@
 //! boxes, walked in near-to-far order with a fixed stack (no allocation per
 //! ray).
 //!
-//! Leaves hold primitive references in leaf order; triangles are also copied
-//! into that order so a leaf's triangles sit next to each other in memory.
+//! Leaves hold primitive references in leaf order, each leaf starting on a
+//! multiple of four; a leaf of triangles is also copied into [`Tri4`] blocks
+//! in that order, so its triangles are one or two SIMD tests on adjacent
+//! memory. Leaves holding any other shape are tested one primitive at a
+//! time through [`World::intersect_prim`].
 
 mod simd;
+mod tri4;
 
-pub use simd::{BoxTester, Boxes4, SlabRay, intersect4_octant_scalar, intersect4_scalar};
+#[cfg(target_arch = "x86_64")]
+pub use simd::Avx2;
+use simd::with_box_test;
+pub use simd::{
+    BoxTest, Boxes, Boxes4, Boxes8, GeneralTest, OctantTest, SlabRay, intersect_octant_scalar, intersect_scalar,
+};
+pub use tri4::{Ray4, Tri4};
 
 use super::Accelerator;
-use crate::geometry::{Aabb, Ray, Triangle};
+use crate::geometry::{Aabb, Ray};
 use crate::stats::RayStats;
 use crate::world::{Hit, PrimRef, Shape, World};
 use glam::Vec3;
@@ -20,49 +30,121 @@ use glam::Vec3;
 const MAX_LEAF: usize = 8;
 /// SAH bins per axis.
 const BINS: usize = 16;
-/// SAH cost of one node visit relative to one primitive test.
+/// SAH cost of one node visit relative to one 4-triangle block test.
 const TRAVERSAL_COST: f32 = 1.0;
 /// Binary depth past which nodes split at the median, bounding the depth so
 /// the fixed traversal stack cannot overflow.
 const MAX_DEPTH: usize = 60;
-const STACK: usize = 256;
+/// Traversal stack entries: at most `W - 1` pushes per level, and the
+/// depth is bounded by [`MAX_DEPTH`] plus the median splits below it.
+const STACK: usize = 1024;
 const LEAF_BIT: u32 = 1 << 31;
+/// Set in a leaf word when the leaf holds a shape other than triangles.
+const GENERIC_BIT: u32 = 1 << 30;
 
-#[derive(Clone, Copy, Debug, Default)]
+/// A node of `W` children: 128 bytes (two cache lines) for 4, 256 for 8.
+/// Unused lanes hold the inverted box, which no ray hits.
+#[derive(Clone, Copy, Debug)]
 #[repr(C, align(64))]
-struct Node4 {
-    boxes: Boxes4,
+struct Node<const W: usize> {
+    boxes: Boxes<W>,
     /// Inner lanes: index of the child node. Leaf lanes: [`leaf_entry`].
-    child: [u32; 4],
-    /// Bit per lane in use.
-    valid: u32,
+    child: [u32; W],
+}
+
+impl<const W: usize> Default for Node<W> {
+    fn default() -> Self {
+        Node {
+            boxes: Boxes::EMPTY,
+            child: [0; W],
+        }
+    }
+}
+
+/// The nodes, 4-wide (SSE, the x86-64 baseline) or 8-wide (AVX2, where the
+/// CPU has it).
+#[derive(Clone, Debug)]
+enum Nodes {
+    Four(Vec<Node<4>>),
+    #[cfg(target_arch = "x86_64")]
+    Eight(Vec<Node<8>>),
 }
 
 /// Bits of a leaf reference holding the primitive count.
 const COUNT_BITS: u32 = 4;
 
-/// A leaf as one word: the leaf bit, the first primitive, the count. Stack
+/// Most 4-primitive blocks a leaf word can address.
+const MAX_BLOCKS: usize = 1 << (30 - COUNT_BITS);
+
+/// A leaf as one word: the leaf bit, the generic bit, the first block (the
+/// leaf's primitives are `prims[4 * block..][..count]`), the count. Stack
 /// entries and node lanes use the same word, so popping a leaf needs no
 /// second load.
-fn leaf_entry(first: usize, count: usize) -> u32 {
-    debug_assert!(count < 1 << COUNT_BITS && (first as u64) < 1 << (31 - COUNT_BITS));
-    LEAF_BIT | (first as u32) << COUNT_BITS | count as u32
+fn leaf_entry(first_block: usize, count: usize, generic: bool) -> u32 {
+    debug_assert!(count < 1 << COUNT_BITS && first_block < MAX_BLOCKS);
+    LEAF_BIT | if generic { GENERIC_BIT } else { 0 } | (first_block as u32) << COUNT_BITS | count as u32
 }
 
+/// First block and primitive count of a leaf word.
 #[inline(always)]
 fn leaf_range(e: u32) -> (usize, usize) {
     (
-        ((e & !LEAF_BIT) >> COUNT_BITS) as usize,
+        ((e & !(LEAF_BIT | GENERIC_BIT)) >> COUNT_BITS) as usize,
         (e & ((1 << COUNT_BITS) - 1)) as usize,
     )
 }
 
+/// Blocks of four a leaf of `n` primitives takes.
+#[inline(always)]
+fn blocks(n: usize) -> usize {
+    n.div_ceil(4)
+}
+
 #[derive(Clone, Debug)]
 pub struct Bvh {
-    nodes: Vec<Node4>,
+    nodes: Nodes,
+    /// Leaf order; leaf `(block, count)` holds `prims[4 * block..][..count]`,
+    /// the lanes after it up to the next multiple of four are filler.
     prims: Vec<PrimRef>,
-    /// `tris[i]` is the triangle of `prims[i]` when that is a triangle.
-    tris: Vec<Triangle>,
+    /// `tri4[k]` holds the triangles among `prims[4 * k..4 * k + 4]` (in
+    /// triangle leaves; zero lanes elsewhere, which never hit).
+    tri4: Vec<Tri4>,
+}
+
+/// Filler for the lanes of a leaf's last block past its count; never read.
+const FILLER: PrimRef = PrimRef(u32::MAX);
+
+/// Writes leaves in the order the collapse meets them, so leaves of
+/// neighbouring subtrees are neighbours in memory.
+struct LeafWriter<'a> {
+    world: &'a World,
+    items: &'a [Item],
+    prims: Vec<PrimRef>,
+    tri4: Vec<Tri4>,
+}
+
+impl LeafWriter<'_> {
+    fn write(&mut self, start: usize, count: usize) -> u32 {
+        let first_block = self.tri4.len();
+        assert!(
+            first_block + blocks(count) <= MAX_BLOCKS,
+            "BVH too large for 32-bit leaf words"
+        );
+        let items = &self.items[start..start + count];
+        let generic = items.iter().any(|it| it.prim.shape() != Shape::Triangle);
+        for chunk in items.chunks(4) {
+            let mut block = Tri4::default();
+            for (lane, it) in chunk.iter().enumerate() {
+                self.prims.push(it.prim);
+                if it.prim.shape() == Shape::Triangle {
+                    block.set(lane, &self.world.triangles[it.prim.index()]);
+                }
+            }
+            self.prims.resize(self.prims.len().next_multiple_of(4), FILLER);
+            self.tri4.push(block);
+        }
+        leaf_entry(first_block, count, generic)
+    }
 }
 
 /// The traversal stack: fixed size, on the machine stack, never
@@ -181,7 +263,7 @@ fn build_binary(items: &mut [Item], start: usize, depth: usize, out: &mut Vec<Bi
                 if cnt == 0 || right_count[split] == 0 {
                     continue;
                 }
-                let cost = area(&acc) * cnt as f32 + right_area[split] * right_count[split] as f32;
+                let cost = area(&acc) * blocks(cnt) as f32 + right_area[split] * blocks(right_count[split]) as f32;
                 if best.is_none_or(|(c, _, _)| cost < c) {
                     best = Some((cost, axis, split));
                 }
@@ -192,7 +274,7 @@ fn build_binary(items: &mut [Item], start: usize, depth: usize, out: &mut Vec<Bi
     let mid = match best {
         Some((cost, axis, split)) => {
             let split_cost = TRAVERSAL_COST + cost / parent_area;
-            if n <= MAX_LEAF && split_cost >= n as f32 {
+            if n <= MAX_LEAF && split_cost >= blocks(n) as f32 {
                 return leaf(out);
             }
             let scale = BINS as f32 / extent[axis];
@@ -239,10 +321,15 @@ fn partition(items: &mut [Item], left: impl Fn(&Item) -> bool) -> usize {
     i
 }
 
-/// Turns binary node `index` into a 4-wide node by pulling up grandchildren,
-/// always opening the child with the largest surface area.
-fn collapse(binary: &[BinaryNode], index: usize, nodes: &mut Vec<Node4>) -> u32 {
-    let mut lane_store = [0usize; 4];
+/// Turns binary node `index` into a `W`-wide node by pulling up
+/// grandchildren, always opening the child with the largest surface area.
+fn collapse<const W: usize>(
+    binary: &[BinaryNode],
+    index: usize,
+    nodes: &mut Vec<Node<W>>,
+    leaves: &mut LeafWriter,
+) -> u32 {
+    let mut lane_store = [0usize; W];
     let mut len = match &binary[index] {
         BinaryNode::Inner { left, right, .. } => {
             lane_store[0] = *left;
@@ -254,7 +341,7 @@ fn collapse(binary: &[BinaryNode], index: usize, nodes: &mut Vec<Node4>) -> u32 
             1
         }
     };
-    while len < 4 {
+    while len < W {
         let open = lane_store[..len]
             .iter()
             .enumerate()
@@ -270,21 +357,17 @@ fn collapse(binary: &[BinaryNode], index: usize, nodes: &mut Vec<Node4>) -> u32 
     }
     let lanes = &lane_store[..len];
     let me = nodes.len();
-    nodes.push(Node4::default());
-    let mut node = Node4::default();
+    nodes.push(Node::default());
+    let mut node = Node::<W>::default();
     for (lane, &c) in lanes.iter().enumerate() {
         let b = binary[c].bounds();
-        for a in 0..3 {
-            node.boxes.planes[a][lane] = b.min[a];
-            node.boxes.planes[3 + a][lane] = b.max[a];
-        }
-        node.valid |= 1 << lane;
+        node.boxes.set(lane, b.min, b.max);
         match binary[c] {
             BinaryNode::Leaf { start, count, .. } => {
-                node.child[lane] = leaf_entry(start, count);
+                node.child[lane] = leaves.write(start, count);
             }
             BinaryNode::Inner { .. } => {
-                node.child[lane] = collapse(binary, c, nodes);
+                node.child[lane] = collapse(binary, c, nodes, leaves);
             }
         }
     }
@@ -293,7 +376,40 @@ fn collapse(binary: &[BinaryNode], index: usize, nodes: &mut Vec<Node4>) -> u32 
 }
 
 impl Bvh {
+    /// Builds 8-wide nodes where the CPU has AVX2, 4-wide otherwise.
     pub fn build(world: &World) -> Bvh {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            let (nodes, prims, tri4) = Self::build_nodes::<8>(world);
+            return Bvh {
+                nodes: Nodes::Eight(nodes),
+                prims,
+                tri4,
+            };
+        }
+        Self::build_four_wide(world)
+    }
+
+    /// Builds 4-wide nodes on any CPU (the baseline; tests compare both).
+    pub fn build_four_wide(world: &World) -> Bvh {
+        let (nodes, prims, tri4) = Self::build_nodes::<4>(world);
+        Bvh {
+            nodes: Nodes::Four(nodes),
+            prims,
+            tri4,
+        }
+    }
+
+    /// Nodes are 4 or 8 wide.
+    pub fn width(&self) -> usize {
+        match &self.nodes {
+            Nodes::Four(_) => 4,
+            #[cfg(target_arch = "x86_64")]
+            Nodes::Eight(_) => 8,
+        }
+    }
+
+    fn build_nodes<const W: usize>(world: &World) -> (Vec<Node<W>>, Vec<PrimRef>, Vec<Tri4>) {
         let mut items: Vec<Item> = world
             .bounded_prims()
             .map(|p| {
@@ -306,137 +422,318 @@ impl Bvh {
             })
             .collect();
         let mut nodes = Vec::new();
-        if !items.is_empty() {
-            let mut binary = Vec::with_capacity(2 * items.len() / 2 + 1);
-            let root = build_binary(&mut items, 0, 0, &mut binary);
+        let mut binary = Vec::with_capacity(2 * items.len() / 2 + 1);
+        let root = (!items.is_empty()).then(|| build_binary(&mut items, 0, 0, &mut binary));
+        let mut leaves = LeafWriter {
+            world,
+            items: &items,
+            prims: Vec::with_capacity(items.len() * 5 / 4),
+            tri4: Vec::with_capacity(items.len() / 3),
+        };
+        if let Some(root) = root {
             nodes.reserve(binary.len() / 2 + 1);
-            collapse(&binary, root, &mut nodes);
+            collapse(&binary, root, &mut nodes, &mut leaves);
         }
-        let prims: Vec<PrimRef> = items.iter().map(|it| it.prim).collect();
-        let tris = prims
-            .iter()
-            .map(|p| match p.shape() {
-                Shape::Triangle => world.triangles[p.index()],
-                _ => Triangle::new(Vec3::ZERO, Vec3::ZERO, Vec3::ZERO, false),
-            })
-            .collect();
-        Bvh { nodes, prims, tris }
+        let LeafWriter { prims, tri4, .. } = leaves;
+        (nodes, prims, tri4)
     }
 
     pub fn node_count(&self) -> usize {
-        self.nodes.len()
+        match &self.nodes {
+            Nodes::Four(n) => n.len(),
+            #[cfg(target_arch = "x86_64")]
+            Nodes::Eight(n) => n.len(),
+        }
     }
 
     /// Bytes the structure itself takes (nodes, leaf references, the
-    /// reordered triangle copies).
+    /// triangle blocks).
     pub fn memory_bytes(&self) -> usize {
-        self.nodes.len() * std::mem::size_of::<Node4>()
-            + self.prims.len() * std::mem::size_of::<PrimRef>()
-            + self.tris.len() * std::mem::size_of::<Triangle>()
+        let nodes = match &self.nodes {
+            Nodes::Four(n) => std::mem::size_of_val(n.as_slice()),
+            #[cfg(target_arch = "x86_64")]
+            Nodes::Eight(n) => std::mem::size_of_val(n.as_slice()),
+        };
+        nodes + self.prims.len() * std::mem::size_of::<PrimRef>() + self.tri4.len() * std::mem::size_of::<Tri4>()
     }
 
+    /// Tests a leaf for a hit nearer than `*t_best`, updating it and `best`.
     #[inline(always)]
-    fn test(&self, world: &World, i: usize, ray: &Ray, tmin: f32, tmax: f32, stats: &mut RayStats) -> Option<f32> {
-        let p = self.prims[i];
-        if p.shape() == Shape::Triangle {
-            stats.intersections += 1;
-            self.tris[i].intersect(ray, tmin, tmax)
+    #[allow(clippy::too_many_arguments)]
+    fn leaf_closest(
+        &self,
+        world: &World,
+        entry: u32,
+        ray: &Ray,
+        ray4: &Ray4,
+        tmin: f32,
+        t_best: &mut f32,
+        best: &mut Option<Hit>,
+        stats: &mut RayStats,
+    ) {
+        let (first, count) = leaf_range(entry);
+        if entry & GENERIC_BIT == 0 {
+            stats.intersections += count as u64;
+            for b in first..first + blocks(count) {
+                let (t, mut mask) = self.tri4[b].intersect(ray4, tmin, *t_best);
+                // All lanes were tested against the same bound: keep the
+                // nearest, the lowest lane on a tie, as testing them in
+                // order with a shrinking bound would.
+                while mask != 0 {
+                    let lane = mask.trailing_zeros() as usize;
+                    mask &= mask - 1;
+                    if t[lane] < *t_best {
+                        *t_best = t[lane];
+                        *best = Some(Hit {
+                            t: t[lane],
+                            prim: self.prims[4 * b + lane],
+                        });
+                    }
+                }
+            }
         } else {
-            world.intersect_prim(p, ray, tmin, tmax, stats)
+            for &p in &self.prims[4 * first..4 * first + count] {
+                if let Some(t) = world.intersect_prim(p, ray, tmin, *t_best, stats) {
+                    *t_best = t;
+                    *best = Some(Hit { t, prim: p });
+                }
+            }
         }
     }
-}
 
-impl Accelerator for Bvh {
-    fn intersect(&self, world: &World, ray: &Ray, tmin: f32, tmax: f32, stats: &mut RayStats) -> Option<Hit> {
+    /// Whether a leaf has any hit in `(tmin, tmax)`.
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    fn leaf_any(
+        &self,
+        world: &World,
+        entry: u32,
+        ray: &Ray,
+        ray4: &Ray4,
+        tmin: f32,
+        tmax: f32,
+        stats: &mut RayStats,
+    ) -> bool {
+        let (first, count) = leaf_range(entry);
+        if entry & GENERIC_BIT == 0 {
+            for b in first..first + blocks(count) {
+                let (_, mask) = self.tri4[b].intersect(ray4, tmin, tmax);
+                if mask != 0 {
+                    // Count the lanes a scalar loop would have reached.
+                    let lanes = 4 * (b - first) + mask.trailing_zeros() as usize + 1;
+                    stats.intersections += lanes as u64;
+                    return true;
+                }
+            }
+            stats.intersections += count as u64;
+            false
+        } else {
+            self.prims[4 * first..4 * first + count]
+                .iter()
+                .any(|&p| world.intersect_prim(p, ray, tmin, tmax, stats).is_some())
+        }
+    }
+
+    /// Closest-hit traversal for one form of box test: descends into the
+    /// nearest box hit without a stack round trip and pushes the others
+    /// far to near.
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    fn closest<const W: usize, T: BoxTest<W>>(
+        &self,
+        nodes: &[Node<W>],
+        world: &World,
+        ray: &Ray,
+        boxes: T,
+        tmin: f32,
+        tmax: f32,
+        stats: &mut RayStats,
+    ) -> Option<Hit> {
         let mut best = world.closest_plane(ray, tmin, tmax, stats);
         let mut t_best = best.map_or(tmax, |h| h.t);
-        if self.nodes.is_empty() {
+        if nodes.is_empty() {
             return best;
         }
-        let slab = SlabRay::new(ray.origin, ray.direction);
-        let boxes = BoxTester::new(&slab);
+        let ray4 = Ray4::new(ray);
         // Boxes are culled against the best hit widened by the rounding of
         // the hit distances themselves (which grows with the origin's
         // coordinates): two coplanar primitives whose computed t differ by
         // an ulp are both tested, so the nearest is the one brute force finds.
         let origin_slack = ray.origin.abs().max_element() * (32.0 * f32::EPSILON) / ray.direction.length();
         let widen = |t: f32| t + t.abs() * (32.0 * f32::EPSILON) + origin_slack;
+        let mut cull = widen(t_best);
         // Entries: a node index, or a leaf (see `leaf_entry`).
         let mut stack = Stack::<(u32, f32)>::new();
-        stack.push((0, tmin));
-        while let Some((entry, near)) = stack.pop() {
-            if near > widen(t_best) {
-                continue;
-            }
-            if entry & LEAF_BIT != 0 {
-                let (first, count) = leaf_range(entry);
-                for i in first..first + count {
-                    if let Some(t) = self.test(world, i, ray, tmin, t_best, stats) {
-                        t_best = t;
-                        best = Some(Hit { t, prim: self.prims[i] });
+        let mut cur = 0u32;
+        'walk: loop {
+            if cur & LEAF_BIT == 0 {
+                let node = &nodes[cur as usize];
+                let (dist, mut mask) = boxes.test(&node.boxes, tmin, cull);
+                if mask != 0 {
+                    let first = mask.trailing_zeros() as usize;
+                    mask &= mask - 1;
+                    if mask == 0 {
+                        cur = node.child[first];
+                        continue 'walk;
                     }
+                    // Two or more: sort by entry distance, far first, push
+                    // all but the nearest and go on with that one.
+                    let mut order = [(0u32, 0f32); W];
+                    order[0] = (node.child[first], dist[first]);
+                    let mut k = 1;
+                    while mask != 0 {
+                        let lane = mask.trailing_zeros() as usize;
+                        mask &= mask - 1;
+                        let mut j = k;
+                        while j > 0 && order[j - 1].1 < dist[lane] {
+                            order[j] = order[j - 1];
+                            j -= 1;
+                        }
+                        order[j] = (node.child[lane], dist[lane]);
+                        k += 1;
+                    }
+                    for &o in &order[..k - 1] {
+                        stack.push(o);
+                    }
+                    cur = order[k - 1].0;
+                    continue 'walk;
                 }
-                continue;
-            }
-            let node = &self.nodes[entry as usize];
-            let (dist, mask) = boxes.test(&node.boxes, tmin, widen(t_best));
-            let mut mask = mask & node.valid;
-            // Hit lanes sorted far to near, pushed so the nearest pops first.
-            let mut order = [(0u32, 0f32); 4];
-            let mut k = 0;
-            while mask != 0 {
-                let lane = mask.trailing_zeros() as usize;
-                mask &= mask - 1;
-                let e = node.child[lane];
-                let mut j = k;
-                while j > 0 && order[j - 1].1 < dist[lane] {
-                    order[j] = order[j - 1];
-                    j -= 1;
+            } else {
+                let before = t_best;
+                self.leaf_closest(world, cur, ray, &ray4, tmin, &mut t_best, &mut best, stats);
+                if t_best != before {
+                    cull = widen(t_best);
                 }
-                order[j] = (e, dist[lane]);
-                k += 1;
             }
-            for &o in &order[..k] {
-                stack.push(o);
+            loop {
+                let Some((entry, near)) = stack.pop() else {
+                    break 'walk;
+                };
+                if near <= cull {
+                    cur = entry;
+                    continue 'walk;
+                }
             }
         }
         best
     }
 
-    fn occluded(&self, world: &World, ray: &Ray, tmin: f32, tmax: f32, stats: &mut RayStats) -> bool {
+    /// Any-hit traversal for one form of box test; order does not matter,
+    /// so the first box hit is descended into and the rest pushed.
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    fn any<const W: usize, T: BoxTest<W>>(
+        &self,
+        nodes: &[Node<W>],
+        world: &World,
+        ray: &Ray,
+        boxes: T,
+        tmin: f32,
+        tmax: f32,
+        stats: &mut RayStats,
+    ) -> bool {
         if world.any_plane(ray, tmin, tmax, stats) {
             return true;
         }
-        if self.nodes.is_empty() {
+        if nodes.is_empty() {
             return false;
         }
-        let slab = SlabRay::new(ray.origin, ray.direction);
-        let boxes = BoxTester::new(&slab);
+        let ray4 = Ray4::new(ray);
         let origin_slack = ray.origin.abs().max_element() * (32.0 * f32::EPSILON) / ray.direction.length();
         let t_limit = tmax + tmax.abs() * (32.0 * f32::EPSILON) + origin_slack;
         let mut stack = Stack::<u32>::new();
-        stack.push(0);
-        while let Some(entry) = stack.pop() {
-            let node = &self.nodes[entry as usize];
-            let (_, mask) = boxes.test(&node.boxes, tmin, t_limit);
-            let mut mask = mask & node.valid;
-            while mask != 0 {
-                let lane = mask.trailing_zeros() as usize;
-                mask &= mask - 1;
-                let e = node.child[lane];
-                if e & LEAF_BIT != 0 {
-                    let (first, count) = leaf_range(e);
-                    for i in first..first + count {
-                        if self.test(world, i, ray, tmin, tmax, stats).is_some() {
-                            return true;
-                        }
+        let mut cur = 0u32;
+        loop {
+            if cur & LEAF_BIT == 0 {
+                let node = &nodes[cur as usize];
+                let (_, mut mask) = boxes.test(&node.boxes, tmin, t_limit);
+                if mask != 0 {
+                    let first = mask.trailing_zeros() as usize;
+                    mask &= mask - 1;
+                    while mask != 0 {
+                        let lane = mask.trailing_zeros() as usize;
+                        mask &= mask - 1;
+                        stack.push(node.child[lane]);
                     }
-                } else {
-                    stack.push(e);
+                    cur = node.child[first];
+                    continue;
                 }
+            } else if self.leaf_any(world, cur, ray, &ray4, tmin, tmax, stats) {
+                return true;
+            }
+            match stack.pop() {
+                Some(e) => cur = e,
+                None => return false,
             }
         }
-        false
+    }
+}
+
+impl Bvh {
+    /// The 8-wide traversals, compiled with AVX2 enabled. The triangle
+    /// blocks run the same SSE operations as the baseline in VEX encoding:
+    /// the same arithmetic in the same order (Rust never fuses a multiply
+    /// and an add on its own), so the results are the same bits.
+    ///
+    /// # Safety
+    /// The CPU must support AVX2.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn intersect_avx2(
+        &self,
+        nodes: &[Node<8>],
+        world: &World,
+        ray: &Ray,
+        tmin: f32,
+        tmax: f32,
+        stats: &mut RayStats,
+    ) -> Option<Hit> {
+        with_box_test!(SlabRay::new(ray.origin, ray.direction), |t| {
+            // SAFETY: the caller's promise.
+            let t = unsafe { Avx2::new(t) };
+            self.closest(nodes, world, ray, t, tmin, tmax, stats)
+        })
+    }
+
+    /// # Safety
+    /// The CPU must support AVX2.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn occluded_avx2(
+        &self,
+        nodes: &[Node<8>],
+        world: &World,
+        ray: &Ray,
+        tmin: f32,
+        tmax: f32,
+        stats: &mut RayStats,
+    ) -> bool {
+        with_box_test!(SlabRay::new(ray.origin, ray.direction), |t| {
+            // SAFETY: the caller's promise.
+            let t = unsafe { Avx2::new(t) };
+            self.any(nodes, world, ray, t, tmin, tmax, stats)
+        })
+    }
+}
+
+impl Accelerator for Bvh {
+    fn intersect(&self, world: &World, ray: &Ray, tmin: f32, tmax: f32, stats: &mut RayStats) -> Option<Hit> {
+        match &self.nodes {
+            Nodes::Four(nodes) => with_box_test!(SlabRay::new(ray.origin, ray.direction), |t| self
+                .closest(nodes, world, ray, t, tmin, tmax, stats)),
+            // SAFETY: 8-wide nodes are only built where the CPU has AVX2.
+            #[cfg(target_arch = "x86_64")]
+            Nodes::Eight(nodes) => unsafe { self.intersect_avx2(nodes, world, ray, tmin, tmax, stats) },
+        }
+    }
+
+    fn occluded(&self, world: &World, ray: &Ray, tmin: f32, tmax: f32, stats: &mut RayStats) -> bool {
+        match &self.nodes {
+            Nodes::Four(nodes) => with_box_test!(SlabRay::new(ray.origin, ray.direction), |t| self
+                .any(nodes, world, ray, t, tmin, tmax, stats)),
+            // SAFETY: 8-wide nodes are only built where the CPU has AVX2.
+            #[cfg(target_arch = "x86_64")]
+            Nodes::Eight(nodes) => unsafe { self.occluded_avx2(nodes, world, ray, tmin, tmax, stats) },
+        }
     }
 }
