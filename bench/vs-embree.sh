@@ -39,12 +39,12 @@ run() { # name, camera args...
     echo "# scene=$name" >> "$log"
     "$eb" --obj "$work/$name.obj" --size 1024x1024 "$@" --quality high,medium --modes 1 --incoherent \
         --repeat "$rep" --write-rays "$work/$name" >> "$log"
-    local accels=("--grid auto" "--accel bvh")
+    local accels=("--grid auto" "--accel nested --grid auto" "--accel bvh")
     # The uniform grid puts the stadium's whole blob into a handful of cells
     # (hundreds of thousands of tests per ray that hits it: minutes per
     # pass). It is the case nested grids are for; skipped unless asked.
     if [ "$name" = stadium ] && [ -z "${WITH_STADIUM_GRID:-}" ]; then
-        accels=("--accel bvh")
+        accels=("--accel nested --grid auto" "--accel bvh")
         echo "# skipped: uniform grid on stadium" >> "$log"
     fi
     for rays in primary bounce; do

@@ -7,7 +7,7 @@ mod common;
 
 use common::*;
 use glam::{Affine3A, Vec3};
-use gridtrace::accel::grid::auto_resolution;
+use gridtrace::accel::grid::{NestPolicy, auto_resolution};
 use gridtrace::accel::{Accelerator, Bvh, Grid, Linear};
 use gridtrace::cli::RenderJob;
 use gridtrace::cli::args::{GridSpec, parse_render_args};
@@ -138,13 +138,23 @@ fn soak_cases(default: u32) -> u32 {
         .unwrap_or(default)
 }
 
+/// Child grids for any cell with more than two primitives, two levels
+/// deep: small random scenes get nested cells too.
+const EAGER_NESTING: NestPolicy = NestPolicy {
+    max_depth: 2,
+    threshold: 2,
+    cells_per_prim: 2.0,
+};
+
 fn check_scene(prims: &[Prim], cells: [u32; 3], rays: &[(Ray, f32)]) -> Result<(), TestCaseError> {
     let world = build_world(prims);
-    let grids: [Box<dyn Accelerator>; 4] = [
+    let grids: [Box<dyn Accelerator>; 6] = [
         Box::new(Grid::build(&world, cells).unwrap()),
-        Box::new(Grid::build(&world, cells).unwrap().without_mailbox()),
+        Box::new(Grid::build(&world, cells).unwrap().with_mailbox()),
+        Box::new(Grid::build_nested(&world, cells, &EAGER_NESTING).unwrap()),
         Box::new(Grid::build(&world, auto_resolution(&world)).unwrap()),
         Box::new(Bvh::build(&world)),
+        Box::new(Bvh::build_four_wide(&world)),
     ];
     for (ray, tmin) in rays {
         let mut s = RayStats::default();
@@ -256,23 +266,44 @@ fn identity_for_line(words: &[String], assignment: u32) -> (usize, usize) {
             words.join(" ")
         );
     }
-    let bvh = Bvh::build(&scene.world);
-    let (img, stats) = render_with(&bvh);
-    let diff = img.chunks(3).zip(reference.chunks(3)).filter(|(a, b)| a != b).count();
-    assert_eq!(
-        diff,
-        0,
-        "{}: the BVH differs from brute force in {diff} pixels",
-        words.join(" ")
-    );
-    assert_eq!(
-        stats.non_shadow_rays,
-        ref_stats.non_shadow_rays,
-        "{}: bvh",
-        words.join(" ")
-    );
-    assert_eq!(stats.shadow_rays, ref_stats.shadow_rays, "{}: bvh", words.join(" "));
-    (resolutions.len() + 1, differing)
+    let others: [(&str, Box<dyn Accelerator>); 5] = [
+        ("the BVH", Box::new(Bvh::build(&scene.world))),
+        ("the 4-wide BVH", Box::new(Bvh::build_four_wide(&scene.world))),
+        (
+            "the nested grid (eager)",
+            Box::new(Grid::build_nested(&scene.world, [4, 4, 4], &EAGER_NESTING).unwrap()),
+        ),
+        (
+            "the nested auto grid",
+            Box::new(Grid::build_nested(&scene.world, auto_resolution(&scene.world), &NestPolicy::DEFAULT).unwrap()),
+        ),
+        (
+            "the mailboxed auto grid",
+            Box::new(
+                Grid::build(&scene.world, auto_resolution(&scene.world))
+                    .unwrap()
+                    .with_mailbox(),
+            ),
+        ),
+    ];
+    for (name, accel) in &others {
+        let (img, stats) = render_with(accel.as_ref());
+        let diff = img.chunks(3).zip(reference.chunks(3)).filter(|(a, b)| a != b).count();
+        assert_eq!(
+            diff,
+            0,
+            "{}: {name} differs from brute force in {diff} pixels",
+            words.join(" ")
+        );
+        assert_eq!(
+            stats.non_shadow_rays,
+            ref_stats.non_shadow_rays,
+            "{}: {name}",
+            words.join(" ")
+        );
+        assert_eq!(stats.shadow_rays, ref_stats.shadow_rays, "{}: {name}", words.join(" "));
+    }
+    (resolutions.len() + others.len(), differing)
 }
 
 fn identity_for_assignment(n: u32) -> usize {

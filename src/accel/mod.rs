@@ -35,6 +35,8 @@ pub trait Accelerator: Sync {
 pub enum AccelKind {
     Linear,
     Grid,
+    /// The grid with child grids in crowded cells.
+    Nested,
     Bvh,
     /// Chosen from the scene by [`auto_kind`].
     Auto,
@@ -46,9 +48,12 @@ impl std::str::FromStr for AccelKind {
         match s {
             "linear" | "none" | "brute" => Ok(AccelKind::Linear),
             "grid" => Ok(AccelKind::Grid),
+            "nested" => Ok(AccelKind::Nested),
             "bvh" => Ok(AccelKind::Bvh),
             "auto" => Ok(AccelKind::Auto),
-            _ => Err(format!("unknown accelerator `{s}`: use linear, grid, bvh or auto")),
+            _ => Err(format!(
+                "unknown accelerator `{s}`: use linear, grid, nested, bvh or auto"
+            )),
         }
     }
 }
@@ -67,7 +72,9 @@ pub fn auto_kind(world: &World) -> AccelKind {
     }
 }
 
-/// A built accelerator of any kind.
+/// A built accelerator of any kind (one per render, so the variants' sizes
+/// do not matter).
+#[allow(clippy::large_enum_variant)]
 pub enum Built {
     Linear(Linear),
     Grid(Grid),

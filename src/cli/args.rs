@@ -70,9 +70,14 @@ pub const FLAGS: &[FlagSpec] = &[
         "acceleration structure (default: linear, or grid with -grid)",
     ),
     flag(
+        "mailbox",
+        "",
+        "grid: test each primitive once per ray (scalar, with a mailbox) instead of packed SIMD cells",
+    ),
+    flag(
         "no_mailbox",
         "",
-        "grid: retest primitives in every cell (to measure what mailboxing saves)",
+        "grid: packed cells, every cell tests its triangles (the default; undoes -mailbox)",
     ),
     flag(
         "stats",
@@ -138,7 +143,7 @@ impl Default for RenderArgs {
             grid: None,
             visualize_grid: false,
             visualize_grid_count: false,
-            mailbox: true,
+            mailbox: false,
             accel: None,
             threads: None,
             quiet: false,
@@ -327,6 +332,7 @@ pub fn parse_render_args(words: &[String]) -> Result<RenderArgs> {
             }
             "visualize_grid" => a.visualize_grid = true,
             "visualize_grid_count" => a.visualize_grid_count = true,
+            "mailbox" => a.mailbox = true,
             "no_mailbox" => a.mailbox = false,
             "accel" => {
                 let v = w.value("accel", "linear, grid, bvh or auto")?;

@@ -8,7 +8,7 @@
 //! miss; f32 unused; u32 triangle index). A slot with tfar < 0 is padding.
 
 use super::args::FlagReader;
-use crate::accel::grid::{Grid, auto_resolution};
+use crate::accel::grid::{Grid, NestPolicy, auto_resolution};
 use crate::accel::{AccelKind, Accelerator, Built, Bvh, Linear};
 use crate::error::{Error, Result};
 use crate::geometry::{Ray, Triangle};
@@ -83,8 +83,9 @@ struct BenchArgs {
 fn parse(words: &[String]) -> Result<BenchArgs> {
     let mut obj = None;
     let mut rays = None;
-    let mut accel = AccelKind::Bvh;
+    let mut accel = None;
     let mut grid = None;
+    let mut grid_given = false;
     let mut query = Query::Closest;
     let mut threads = None;
     let mut repeat = 5;
@@ -95,9 +96,11 @@ fn parse(words: &[String]) -> Result<BenchArgs> {
             Some("obj") => obj = Some(PathBuf::from(value("an .obj file")?)),
             Some("rays") => rays = Some(PathBuf::from(value("a .rays file")?)),
             Some("accel") => {
-                accel = value("linear, grid or bvh")?
-                    .parse()
-                    .map_err(|e: String| Error::Usage(format!("--accel: {e}")))?
+                accel = Some(
+                    value("linear, grid, nested or bvh")?
+                        .parse()
+                        .map_err(|e: String| Error::Usage(format!("--accel: {e}")))?,
+                )
             }
             Some("grid") => {
                 let v = value("auto or NX,NY,NZ")?;
@@ -112,7 +115,7 @@ fn parse(words: &[String]) -> Result<BenchArgs> {
                         }
                     }
                 };
-                accel = AccelKind::Grid;
+                grid_given = true;
             }
             Some("query") => {
                 query = match value("closest or any")?.as_str() {
@@ -131,7 +134,7 @@ fn parse(words: &[String]) -> Result<BenchArgs> {
     Ok(BenchArgs {
         obj: obj.ok_or_else(|| Error::Usage("bench needs --obj MESH.obj".into()))?,
         rays: rays.ok_or_else(|| Error::Usage("bench needs --rays FILE.rays".into()))?,
-        accel,
+        accel: accel.unwrap_or(if grid_given { AccelKind::Grid } else { AccelKind::Bvh }),
         grid,
         query,
         threads,
@@ -223,10 +226,29 @@ pub fn mismatches(rays: &[BenchRay], ours: &[f32], query: Query) -> usize {
         .count()
 }
 
+/// The structure's name in the output lines: the kind asked for (a nested
+/// grid that needed no child grids is still reported as `nested`).
+fn accel_name(kind: AccelKind) -> &'static str {
+    match kind {
+        AccelKind::Linear => "linear",
+        AccelKind::Grid => "grid",
+        AccelKind::Nested => "nested",
+        AccelKind::Bvh | AccelKind::Auto => "bvh",
+    }
+}
+
 fn build(a: &BenchArgs, world: &World) -> Result<Built> {
     Ok(match a.accel {
         AccelKind::Linear => Built::Linear(Linear),
-        AccelKind::Grid => Built::Grid(Grid::build(world, a.grid.unwrap_or_else(|| auto_resolution(world)))?),
+        AccelKind::Grid | AccelKind::Nested => {
+            let policy = if a.accel == AccelKind::Nested {
+                NestPolicy::DEFAULT
+            } else {
+                NestPolicy::FLAT
+            };
+            let cells = a.grid.unwrap_or_else(|| auto_resolution(world));
+            Built::Grid(Grid::build_nested(world, cells, &policy)?)
+        }
         AccelKind::Bvh | AccelKind::Auto => Built::Bvh(Bvh::build(world)),
     })
 }
@@ -298,14 +320,14 @@ pub fn run_bench(words: &[String]) -> Result<()> {
     let cells = match &built {
         Built::Grid(g) => {
             let c = g.geometry().cells;
-            format!(" cells={}x{}x{}", c[0], c[1], c[2])
+            format!(" cells={}x{}x{} child_grids={}", c[0], c[1], c[2], g.child_count())
         }
         _ => String::new(),
     };
     println!(
         "build accel={}{cells} threads=1 wall_ms_best={wall:.2} cpu_ms_best={cpu:.2} structure_bytes_per_triangle={:.1} \
          bytes_per_triangle={:.1}",
-        built.name(),
+        accel_name(a.accel),
         structure as f64 / world.triangles.len().max(1) as f64,
         (structure + mesh_bytes) as f64 / world.triangles.len().max(1) as f64
     );
@@ -341,7 +363,7 @@ pub fn run_bench(words: &[String]) -> Result<()> {
             "trace accel={} rays={label} query={} threads={threads} nrays={valid} hits={hits} sum_t={:.6} \
              wall_ms_median={:.3} cpu_ms_median={:.3} mrays_wall_median={:.3} mrays_per_core_cpu_median={:.3} \
              mismatches={} isect_per_ray={:.2} cells_per_ray={:.2}",
-            built.name(),
+            accel_name(a.accel),
             if a.query == Query::Closest { "closest" } else { "any" },
             if a.query == Query::Closest { sum_t } else { 0.0 },
             wall * 1e3,

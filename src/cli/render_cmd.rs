@@ -2,7 +2,7 @@
 //! trace, write, report.
 
 use super::args::{GridSpec, RenderArgs, parse_render_args};
-use crate::accel::grid::{auto_resolution, check_resolution};
+use crate::accel::grid::{NestPolicy, auto_resolution, check_resolution};
 use crate::accel::{AccelKind, Built, Bvh, Grid, Linear, auto_kind};
 use crate::error::{Error, Result};
 use crate::image::{check_output_path, write_image};
@@ -118,8 +118,9 @@ pub fn resolve_accel(args: &RenderArgs) -> Result<AccelKind> {
     match (args.accel, args.grid) {
         (None, None) => Ok(AccelKind::Linear),
         (None, Some(_)) | (Some(AccelKind::Grid), _) => Ok(AccelKind::Grid),
+        (Some(AccelKind::Nested), _) => Ok(AccelKind::Nested),
         (Some(k), Some(_)) => Err(Error::Usage(format!(
-            "-grid sets the uniform grid's size; it does not go with -accel {}",
+            "-grid sets the grid's size; it does not go with -accel {}",
             format!("{k:?}").to_lowercase()
         ))),
         (Some(k), None) => Ok(k),
@@ -135,13 +136,18 @@ pub fn build_accel(args: &RenderArgs, scene: &Scene) -> Result<Built> {
     Ok(match kind {
         AccelKind::Linear | AccelKind::Auto => Built::Linear(Linear),
         AccelKind::Bvh => Built::Bvh(Bvh::build(&scene.world)),
-        AccelKind::Grid => {
+        AccelKind::Grid | AccelKind::Nested => {
             let cells = match args.grid {
                 Some(GridSpec::Cells(c)) => c,
                 Some(GridSpec::Auto) | None => auto_resolution(&scene.world),
             };
-            let grid = Grid::build(&scene.world, cells)?;
-            Built::Grid(if args.mailbox { grid } else { grid.without_mailbox() })
+            let policy = if kind == AccelKind::Nested {
+                NestPolicy::DEFAULT
+            } else {
+                NestPolicy::FLAT
+            };
+            let grid = Grid::build_nested(&scene.world, cells, &policy)?;
+            Built::Grid(if args.mailbox { grid.with_mailbox() } else { grid })
         }
     })
 }
@@ -155,7 +161,7 @@ pub fn run_render(job: &RenderJob) -> Result<()> {
         check_resolution(cells)?;
     }
     let kind = resolve_accel(a)?;
-    if (a.visualize_grid || a.visualize_grid_count) && kind != AccelKind::Grid {
+    if (a.visualize_grid || a.visualize_grid_count) && !matches!(kind, AccelKind::Grid | AccelKind::Nested) {
         return Err(Error::Usage(
             "-visualize_grid needs a grid: add -grid nx ny nz (or -grid auto)".into(),
         ));

@@ -559,7 +559,9 @@ impl Bvh {
         // the hit distances themselves (which grows with the origin's
         // coordinates): two coplanar primitives whose computed t differ by
         // an ulp are both tested, so the nearest is the one brute force finds.
-        let origin_slack = ray.origin.abs().max_element() * (32.0 * f32::EPSILON) / ray.direction.length();
+        // Dividing by the largest direction component instead of the length
+        // (no square root) only makes the slack larger.
+        let origin_slack = ray.origin.abs().max_element() * (32.0 * f32::EPSILON) / ray.direction.abs().max_element();
         let widen = |t: f32| t + t.abs() * (32.0 * f32::EPSILON) + origin_slack;
         let mut cull = widen(t_best);
         // Entries: a node index, or a leaf (see `leaf_entry`).
@@ -639,7 +641,9 @@ impl Bvh {
             return false;
         }
         let ray4 = Ray4::new(ray);
-        let origin_slack = ray.origin.abs().max_element() * (32.0 * f32::EPSILON) / ray.direction.length();
+        // Dividing by the largest direction component instead of the length
+        // (no square root) only makes the slack larger.
+        let origin_slack = ray.origin.abs().max_element() * (32.0 * f32::EPSILON) / ray.direction.abs().max_element();
         let t_limit = tmax + tmax.abs() * (32.0 * f32::EPSILON) + origin_slack;
         let mut stack = Stack::<u32>::new();
         let mut cur = 0u32;

@@ -11,12 +11,29 @@
 //! Insertion is conservative (cell boxes grown by a hair) so that rounding
 //! never drops a primitive from a cell its surface touches: the grid returns
 //! exactly the hit brute force returns.
+//!
+//! Two ways to test a cell's primitives:
+//! - *packed* (the default): each cell's triangles are copied into
+//!   [`Tri4`] blocks next to each other, one SIMD test per four triangles;
+//!   a triangle spanning several cells is tested in each (as the course's
+//!   grid does), which costs less than asking a mailbox about every lane;
+//! - *mailboxed* (`-mailbox`): the cell's primitive references, each tested
+//!   once per ray however many cells it spans (the course's extra credit),
+//!   remembered in a per-thread mailbox.
+//!
+//! Either way the hit is the one brute force finds: a retested triangle
+//! gives the same distance, which never beats itself.
 
+mod packed;
 mod walk;
+
+use packed::Level;
+pub use packed::NestPolicy;
 
 pub use walk::{CellStep, GridGeometry, GridWalk};
 
 use super::Accelerator;
+use super::bvh::Ray4;
 use crate::error::{Error, Result};
 use crate::geometry::overlap::{sphere_box_overlap, triangle_box_overlap};
 use crate::geometry::{Aabb, Ray};
@@ -31,7 +48,7 @@ pub const MAX_CELLS: u64 = 64 << 20;
 /// Largest resolution `-grid auto` picks along one axis.
 const AUTO_MAX_AXIS: u32 = 512;
 /// Cells per primitive `-grid auto` aims for.
-pub const AUTO_CELLS_PER_PRIM: f32 = 2.0;
+pub const AUTO_CELLS_PER_PRIM: f32 = 1.0;
 
 #[derive(Clone, Debug)]
 pub struct Grid {
@@ -39,6 +56,9 @@ pub struct Grid {
     /// Cell `c` holds `prims[cell_start[c]..cell_start[c + 1]]`.
     cell_start: Vec<u32>,
     prims: Vec<PrimRef>,
+    /// The same cells packed for SIMD tests, crowded cells perhaps with
+    /// child grids.
+    level: Level,
     /// Offsets turning a PrimRef into a dense index, for the mailbox.
     dense_offset: [u32; 3],
     dense_len: usize,
@@ -138,71 +158,99 @@ pub fn check_resolution(cells: [u32; 3]) -> Result<()> {
     Ok(())
 }
 
-impl Grid {
-    /// Builds a grid of `cells` over the scene, inserting each bounded
-    /// primitive into the cells it overlaps: triangles by an exact
-    /// triangle/box test, spheres by sphere/box distance, ellipsoids by their
-    /// box. Planes stay outside the cells.
-    pub fn build(world: &World, cells: [u32; 3]) -> Result<Grid> {
-        check_resolution(cells)?;
-        let geometry = GridGeometry::new(grid_bounds(world), cells);
-        let count = geometry.cell_count();
-        // A hair of slack so rounding never drops a touching primitive: a
-        // fraction of a cell, but never less than a few f32 steps at the
-        // grid's coordinates (thin cells of a flat scene are smaller than
-        // the rounding of their own bounds).
-        let magnitude = geometry.bounds.min.abs().max(geometry.bounds.max.abs());
-        let slack = (geometry.cell_size * 1e-4).max(magnitude * (8.0 * f32::EPSILON));
-        let mut pairs: Vec<(u32, PrimRef)> = Vec::new();
-        for p in world.bounded_prims() {
-            let b = world.bounds_of(p).padded(slack);
-            let lo = geometry.cell_of(b.min);
-            let hi = geometry.cell_of(b.max);
-            let single = lo == hi;
-            for k in lo[2]..=hi[2] {
-                for j in lo[1]..=hi[1] {
-                    for i in lo[0]..=hi[0] {
-                        let c = [i, j, k];
-                        if single || overlaps(world, p, &geometry.cell_bounds(c).padded(slack)) {
-                            pairs.push((geometry.linear(c) as u32, p));
-                        }
+/// Inserts `prims` into the cells of `geometry` they overlap: triangles by
+/// an exact triangle/box test, spheres by sphere/box distance, ellipsoids
+/// by their box. Returns the insertion slack and the cell lists
+/// `refs[cell_start[c]..cell_start[c + 1]]`, each in the order of `prims`.
+fn insert(
+    world: &World,
+    geometry: &GridGeometry,
+    prims: impl Iterator<Item = PrimRef>,
+) -> (Vec3, Vec<u32>, Vec<PrimRef>) {
+    let count = geometry.cell_count();
+    // A hair of slack so rounding never drops a touching primitive: a
+    // fraction of a cell, but never less than a few f32 steps at the
+    // grid's coordinates (thin cells of a flat scene are smaller than the
+    // rounding of their own bounds).
+    let magnitude = geometry.bounds.min.abs().max(geometry.bounds.max.abs());
+    let slack = (geometry.cell_size * 1e-4).max(magnitude * (8.0 * f32::EPSILON));
+    let mut pairs: Vec<(u32, PrimRef)> = Vec::new();
+    for p in prims {
+        let b = world.bounds_of(p).padded(slack);
+        let lo = geometry.cell_of(b.min);
+        let hi = geometry.cell_of(b.max);
+        let single = lo == hi;
+        for k in lo[2]..=hi[2] {
+            for j in lo[1]..=hi[1] {
+                for i in lo[0]..=hi[0] {
+                    let c = [i, j, k];
+                    if single || overlaps(world, p, &geometry.cell_bounds(c).padded(slack)) {
+                        pairs.push((geometry.linear(c) as u32, p));
                     }
                 }
             }
         }
-        // Counting sort by cell; within a cell primitives keep world order.
-        let mut cell_start = vec![0u32; count + 1];
-        for &(c, _) in &pairs {
-            cell_start[c as usize + 1] += 1;
-        }
-        for c in 0..count {
-            cell_start[c + 1] += cell_start[c];
-        }
-        let mut fill = cell_start.clone();
-        let mut prims = vec![PrimRef(0); pairs.len()];
-        for (c, p) in pairs {
-            let slot = &mut fill[c as usize];
-            prims[*slot as usize] = p;
-            *slot += 1;
-        }
+    }
+    // Counting sort by cell; within a cell primitives keep their order.
+    let mut cell_start = vec![0u32; count + 1];
+    for &(c, _) in &pairs {
+        cell_start[c as usize + 1] += 1;
+    }
+    for c in 0..count {
+        cell_start[c + 1] += cell_start[c];
+    }
+    let mut fill = cell_start.clone();
+    let mut refs = vec![PrimRef(0); pairs.len()];
+    for (c, p) in pairs {
+        let slot = &mut fill[c as usize];
+        refs[*slot as usize] = p;
+        *slot += 1;
+    }
+    (slack, cell_start, refs)
+}
+
+impl Grid {
+    /// Builds a uniform grid of `cells` over the scene's bounded primitives
+    /// (planes stay outside the cells).
+    pub fn build(world: &World, cells: [u32; 3]) -> Result<Grid> {
+        Self::build_nested(world, cells, &NestPolicy::FLAT)
+    }
+
+    /// Builds a grid of `cells` whose crowded cells get child grids as
+    /// `policy` says ([`NestPolicy::FLAT`]: none).
+    pub fn build_nested(world: &World, cells: [u32; 3], policy: &NestPolicy) -> Result<Grid> {
+        check_resolution(cells)?;
+        let geometry = GridGeometry::new(grid_bounds(world), cells);
+        let (slack, cell_start, prims) = insert(world, &geometry, world.bounded_prims());
+        let level = Level::build(world, geometry, slack, &cell_start, &prims, policy, 0);
         let t = world.triangles.len() as u32;
         let s = world.spheres.len() as u32;
         Ok(Grid {
             geometry,
             cell_start,
             prims,
+            level,
             dense_offset: [0, t, t + s],
             dense_len: (t + s) as usize + world.ellipsoids.len(),
-            mailbox: true,
+            mailbox: false,
             id: NEXT_GRID_ID.fetch_add(1, Ordering::Relaxed),
         })
     }
 
-    /// Turns mailboxing off (every cell retests its primitives), to measure
-    /// what it saves.
-    pub fn without_mailbox(mut self) -> Self {
-        self.mailbox = false;
+    /// Child grids at every depth (0 for a uniform grid).
+    pub fn child_count(&self) -> usize {
+        self.level.child_count()
+    }
+
+    /// Tests primitive references with a mailbox, each primitive once per
+    /// ray, instead of the packed blocks.
+    pub fn with_mailbox(mut self) -> Self {
+        self.mailbox = true;
         self
+    }
+
+    pub fn is_mailboxed(&self) -> bool {
+        self.mailbox
     }
 
     pub fn geometry(&self) -> &GridGeometry {
@@ -211,13 +259,20 @@ impl Grid {
 
     #[inline]
     pub fn cell_prims(&self, c: [u32; 3]) -> &[PrimRef] {
-        let i = self.geometry.linear(c);
+        self.cell_prims_at(self.geometry.linear(c))
+    }
+
+    #[inline(always)]
+    fn cell_prims_at(&self, i: usize) -> &[PrimRef] {
         &self.prims[self.cell_start[i] as usize..self.cell_start[i + 1] as usize]
     }
 
-    /// Bytes the structure takes: the cell table and the references.
+    /// Bytes the structure takes: the cell tables, the references and the
+    /// packed blocks.
     pub fn memory_bytes(&self) -> usize {
-        self.cell_start.len() * 4 + self.prims.len() * 4
+        std::mem::size_of_val(self.cell_start.as_slice())
+            + std::mem::size_of_val(self.prims.as_slice())
+            + self.level.memory_bytes()
     }
 
     /// Stored references over all cells (a primitive counts once per cell).
@@ -243,13 +298,10 @@ impl Grid {
         base as usize + p.index()
     }
 
-    /// Runs `f` with this thread's mailbox prepared for a new ray, or with
-    /// none if mailboxing is off.
+    /// Runs `f` with this thread's mailbox prepared for a new ray (none if
+    /// it is in use further up this thread's stack).
     #[inline]
-    fn with_mailbox<R>(&self, f: impl FnOnce(Option<&mut Mailbox>) -> R) -> R {
-        if !self.mailbox {
-            return f(None);
-        }
+    fn in_mailbox<R>(&self, f: impl FnOnce(Option<&mut Mailbox>) -> R) -> R {
         MAILBOX.with(|m| match m.try_borrow_mut() {
             Ok(mut mb) => {
                 mb.begin(self.id, self.dense_len);
@@ -272,14 +324,39 @@ fn overlaps(world: &World, p: PrimRef, cell: &Aabb) -> bool {
     }
 }
 
-impl Accelerator for Grid {
-    fn intersect(&self, world: &World, ray: &Ray, tmin: f32, tmax: f32, stats: &mut RayStats) -> Option<Hit> {
+impl Grid {
+    fn intersect_packed(&self, world: &World, ray: &Ray, tmin: f32, tmax: f32, stats: &mut RayStats) -> Option<Hit> {
         let mut best = world.closest_plane(ray, tmin, tmax, stats);
         let mut t_best = best.map_or(tmax, |h| h.t);
-        self.with_mailbox(|mut mailbox| {
-            for step in self.geometry.walk(ray, tmin, t_best) {
+        let mut counts = [0u64; 2];
+        let ray4 = Ray4::new(ray);
+        self.level
+            .closest(world, ray, &ray4, tmin, &mut t_best, &mut best, &mut counts, stats);
+        stats.cells_traversed += counts[0];
+        stats.intersections += counts[1];
+        best
+    }
+
+    fn occluded_packed(&self, world: &World, ray: &Ray, tmin: f32, tmax: f32, stats: &mut RayStats) -> bool {
+        if world.any_plane(ray, tmin, tmax, stats) {
+            return true;
+        }
+        let mut counts = [0u64; 2];
+        let hit = self
+            .level
+            .any(world, ray, &Ray4::new(ray), tmin, tmax, &mut counts, stats);
+        stats.cells_traversed += counts[0];
+        stats.intersections += counts[1];
+        hit
+    }
+
+    fn intersect_mailboxed(&self, world: &World, ray: &Ray, tmin: f32, tmax: f32, stats: &mut RayStats) -> Option<Hit> {
+        let mut best = world.closest_plane(ray, tmin, tmax, stats);
+        let mut t_best = best.map_or(tmax, |h| h.t);
+        self.in_mailbox(|mut mailbox| {
+            self.geometry.walk_cells(ray, tmin, t_best, |c, t_exit| {
                 stats.cells_traversed += 1;
-                for &p in self.cell_prims(step.cell) {
+                for &p in self.cell_prims_at(c) {
                     if let Some(mb) = mailbox.as_deref_mut()
                         && !mb.first_visit(self.dense(p))
                     {
@@ -290,34 +367,46 @@ impl Accelerator for Grid {
                         best = Some(Hit { t, prim: p });
                     }
                 }
-                if t_best <= step.t_exit {
-                    break;
-                }
-            }
+                t_best <= t_exit
+            });
         });
         best
     }
 
-    fn occluded(&self, world: &World, ray: &Ray, tmin: f32, tmax: f32, stats: &mut RayStats) -> bool {
+    fn occluded_mailboxed(&self, world: &World, ray: &Ray, tmin: f32, tmax: f32, stats: &mut RayStats) -> bool {
         if world.any_plane(ray, tmin, tmax, stats) {
             return true;
         }
-        self.with_mailbox(|mut mailbox| {
-            for step in self.geometry.walk(ray, tmin, tmax) {
+        self.in_mailbox(|mut mailbox| {
+            let mut hit = false;
+            self.geometry.walk_cells(ray, tmin, tmax, |c, _| {
                 stats.cells_traversed += 1;
-                for &p in self.cell_prims(step.cell) {
-                    if let Some(mb) = mailbox.as_deref_mut()
-                        && !mb.first_visit(self.dense(p))
-                    {
-                        continue;
-                    }
-                    if world.intersect_prim(p, ray, tmin, tmax, stats).is_some() {
-                        return true;
-                    }
-                }
-            }
-            false
+                hit = self.cell_prims_at(c).iter().any(|&p| {
+                    let first = mailbox.as_deref_mut().is_none_or(|mb| mb.first_visit(self.dense(p)));
+                    first && world.intersect_prim(p, ray, tmin, tmax, stats).is_some()
+                });
+                hit
+            });
+            hit
         })
+    }
+}
+
+impl Accelerator for Grid {
+    fn intersect(&self, world: &World, ray: &Ray, tmin: f32, tmax: f32, stats: &mut RayStats) -> Option<Hit> {
+        if self.mailbox {
+            self.intersect_mailboxed(world, ray, tmin, tmax, stats)
+        } else {
+            self.intersect_packed(world, ray, tmin, tmax, stats)
+        }
+    }
+
+    fn occluded(&self, world: &World, ray: &Ray, tmin: f32, tmax: f32, stats: &mut RayStats) -> bool {
+        if self.mailbox {
+            self.occluded_mailboxed(world, ray, tmin, tmax, stats)
+        } else {
+            self.occluded_packed(world, ray, tmin, tmax, stats)
+        }
     }
 
     fn grid_cells(&self) -> [u32; 3] {

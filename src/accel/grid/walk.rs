@@ -35,6 +35,16 @@ impl GridGeometry {
         self.cells.iter().map(|&n| n as usize).product()
     }
 
+    /// Cell (i, j, k) of a linear index.
+    pub fn cell_at(&self, linear: usize) -> [u32; 3] {
+        let (nx, ny) = (self.cells[0] as usize, self.cells[1] as usize);
+        [
+            (linear % nx) as u32,
+            (linear / nx % ny) as u32,
+            (linear / (nx * ny)) as u32,
+        ]
+    }
+
     /// Linear index of cell (i, j, k): x fastest.
     #[inline]
     pub fn linear(&self, c: [u32; 3]) -> usize {
@@ -113,6 +123,13 @@ fn axis_normal(axis: usize, sign: f32) -> Vec3 {
 
 impl GridWalk {
     pub fn new(g: &GridGeometry, ray: &Ray, tmin: f32, tmax: f32) -> Self {
+        Self::setup::<true>(g, ray, tmin, tmax)
+    }
+
+    /// The walk's starting state; the entered-face normal only when
+    /// `NORMAL` (the tracer's hot path does not need it).
+    #[inline(always)]
+    fn setup<const NORMAL: bool>(g: &GridGeometry, ray: &Ray, tmin: f32, tmax: f32) -> Self {
         let mut walk = GridWalk {
             cell: [0; 3],
             cells: g.cells.map(|n| n as i64),
@@ -133,23 +150,25 @@ impl GridWalk {
         // Which face was crossed to enter: the axis with the latest slab
         // entry. Compared among the axes rather than against t0, whose
         // rounding differs; none if the segment starts inside the box.
-        let mut entry_axis = None;
-        let mut latest = f32::NEG_INFINITY;
-        for a in 0..3 {
-            let d = ray.direction[a];
-            if d != 0.0 {
-                let face = if d > 0.0 { g.bounds.min[a] } else { g.bounds.max[a] };
-                let t = (face - ray.origin[a]) / d;
-                if t > latest {
-                    latest = t;
-                    entry_axis = Some(a);
+        if NORMAL {
+            let mut entry_axis = None;
+            let mut latest = f32::NEG_INFINITY;
+            for a in 0..3 {
+                let d = ray.direction[a];
+                if d != 0.0 {
+                    let face = if d > 0.0 { g.bounds.min[a] } else { g.bounds.max[a] };
+                    let t = (face - ray.origin[a]) / d;
+                    if t > latest {
+                        latest = t;
+                        entry_axis = Some(a);
+                    }
                 }
             }
+            walk.normal = match entry_axis {
+                Some(a) if latest > tmin => axis_normal(a, -ray.direction[a].signum()),
+                _ => Vec3::ZERO,
+            };
         }
-        walk.normal = match entry_axis {
-            Some(a) if latest > tmin => axis_normal(a, -ray.direction[a].signum()),
-            _ => Vec3::ZERO,
-        };
         let start = g.cell_of(ray.at(t0));
         #[allow(clippy::needless_range_loop)] // four arrays share the axis index
         for a in 0..3 {
@@ -209,6 +228,71 @@ impl Iterator for GridWalk {
             self.normal = axis_normal(axis, -(self.step[axis] as f32));
         }
         Some(item)
+    }
+}
+
+impl GridGeometry {
+    /// The walk the tracer runs: calls `visit(linear cell index, t_exit)`
+    /// for the same cells in the same order with the same exit distances as
+    /// [`GridWalk`] (it starts from the same state and makes the same
+    /// comparisons and additions), until `visit` returns `true` or the walk
+    /// ends. The state lives in locals, one set per axis, so a step is a
+    /// few register operations: the cell is tracked by its linear index and
+    /// the steps left before each axis leaves the grid, and no normals are
+    /// made.
+    #[inline(always)]
+    pub fn walk_cells(&self, ray: &Ray, tmin: f32, tmax: f32, mut visit: impl FnMut(usize, f32) -> bool) {
+        let w = GridWalk::setup::<false>(self, ray, tmin, tmax);
+        if w.done {
+            return;
+        }
+        let [nx, ny, _] = self.cells.map(|n| n as isize);
+        let unit = [1, nx, nx * ny];
+        let stride = |a: usize| unit[a] * w.step[a] as isize;
+        let left = |a: usize| match w.step[a] {
+            1 => (w.cells[a] - 1 - w.cell[a]) as u32,
+            -1 => w.cell[a] as u32,
+            _ => 0,
+        };
+        let (sx, sy, sz) = (stride(0), stride(1), stride(2));
+        let (mut lx, mut ly, mut lz) = (left(0), left(1), left(2));
+        let [mut tx, mut ty, mut tz] = w.t_next;
+        let [dx, dy, dz] = w.t_delta;
+        let (mut t, t_end) = (w.t, w.t_end);
+        let mut index = self.linear(w.cell.map(|c| c as u32));
+        loop {
+            // Nearest boundary; ties go to the lowest axis (as GridWalk).
+            let y_first = ty < tx;
+            let xy = if y_first { ty } else { tx };
+            let z_first = tz < xy;
+            let crossing = if z_first { tz } else { xy };
+            if visit(index, crossing.min(t_end).max(t)) || crossing >= t_end {
+                return;
+            }
+            if z_first {
+                if lz == 0 {
+                    return;
+                }
+                lz -= 1;
+                index = index.wrapping_add_signed(sz);
+                tz += dz;
+            } else if y_first {
+                if ly == 0 {
+                    return;
+                }
+                ly -= 1;
+                index = index.wrapping_add_signed(sy);
+                ty += dy;
+            } else {
+                if lx == 0 {
+                    return;
+                }
+                lx -= 1;
+                index = index.wrapping_add_signed(sx);
+                tx += dx;
+            }
+            t = t.max(crossing);
+        }
     }
 }
 
@@ -290,6 +374,14 @@ mod tests {
             if g.bounds.clip(&ray, tmin, tmax).is_none() {
                 prop_assert!(steps.is_empty());
             }
+            // The tracer's walk is the same walk.
+            let mut fast: Vec<(usize, u32)> = Vec::new();
+            g.walk_cells(&ray, tmin, tmax, |index, t_exit| {
+                fast.push((index, t_exit.to_bits()));
+                false
+            });
+            let slow: Vec<(usize, u32)> = steps.iter().map(|s| (g.linear(s.cell), s.t_exit.to_bits())).collect();
+            prop_assert_eq!(fast, slow);
         }
     }
 }
