@@ -2,7 +2,7 @@
 # Our tracers against Intel Embree 3 on the same machine, the same meshes and
 # the very same rays, in one invocation.
 #
-#   bench/vs-embree.sh [REPEAT] [SCALE]
+#   [ROUNDS=2] bench/vs-embree.sh [REPEAT] [SCALE]
 #
 # Builds embree_bench (../shared/tools/embree-bench; installs libembree-dev if
 # missing), writes the synthetic meshes with its gen_meshes.py into a
@@ -10,9 +10,13 @@
 # 1M-triangle meshes), writes the primary and bounce ray files of the four
 # reference cameras at 1024x1024 with Embree's hits, traces them with
 # gridtrace's grid (--grid auto) and BVH, and prints one Markdown table.
-# Per-core rates are rays per CPU-second of the tracing threads, medians of
-# REPEAT passes after a warm-up; Embree's figure is rtcIntersect1 (mode 1,
-# its default HIGH-quality build), its build figure MEDIUM on one thread.
+# Per-core rates are rays per CPU-second of the tracing threads after a
+# warm-up. This shared VM slows any process down by up to 2x at random
+# moments (other tenants), never speeds it up, so the figures are the best
+# pass of REPEAT, over ROUNDS rounds of the whole suite (both tracers
+# interleaved); medians are printed beside them. Embree's figure is
+# rtcIntersect1 (mode 1, its default HIGH-quality build), its build figure
+# MEDIUM on one thread.
 set -euo pipefail
 here=$(cd "$(dirname "$0")/.." && pwd)
 shared=${GRIDTRACE_SHARED:-$(cd "$here/.." && pwd)/shared}
@@ -55,53 +59,64 @@ run() { # name, camera args...
         done
     done
 }
-run bunny   --pos -0.0168,0.11,0.25 --dir 0,0,-1    --fov 45
-run sphere  --pos 0,0,3             --dir 0,0,-1    --fov 45
-run terrain --pos 0,1.3,1.3         --dir 0,-0.9,-1 --fov 50
-run stadium --pos 0,0.5,5           --dir 0,-0.1,-1 --fov 45
+for _ in $(seq "${ROUNDS:-2}"); do
+    run bunny   --pos -0.0168,0.11,0.25 --dir 0,0,-1    --fov 45
+    run sphere  --pos 0,0,3             --dir 0,0,-1    --fov 45
+    run terrain --pos 0,1.3,1.3         --dir 0,-0.9,-1 --fov 50
+    run stadium --pos 0,0.5,5           --dir 0,-0.1,-1 --fov 45
+done
 
 python3 - "$log" <<'PY'
 import sys, math
-rows, embree, builds, scene = [], {}, {}, None
-ours = {}
+embree, embree_med, builds, scene = {}, {}, {}, None
+ours, order = {}, []
 def kv(line):
     return dict(w.split("=", 1) for w in line.split()[1:] if "=" in w)
+def keep_max(d, k, v):
+    d[k] = max(d.get(k, v), v)
 for line in open(sys.argv[1]):
     line = line.strip()
-    if line.startswith("# scene="):
-        scene = line.split("=", 1)[1]
-    elif line.startswith("# ours scene="):
+    if line.startswith("# scene=") or line.startswith("# ours scene="):
         scene = line.split("=", 1)[1]
     elif line.startswith("build quality="):
         d = kv(line)
         if d["quality"] == "medium" and d["threads"] == "1":
-            builds[scene] = float(d["wall_ms_best"])
+            builds[scene] = min(builds.get(scene, 1e30), float(d["wall_ms_best"]))
     elif line.startswith("trace quality="):
         d = kv(line)
         if d["query"] == "closest" and d["threads"] == "1" and d["mode"] == "1":
-            embree[(scene, d["rays"])] = float(d["mrays_per_core_cpu_median"])
+            keep_max(embree, (scene, d["rays"]), float(d["mrays_per_core_cpu_best"]))
+            keep_max(embree_med, (scene, d["rays"]), float(d["mrays_per_core_cpu_median"]))
     elif line.startswith("build accel="):
         cur_build = kv(line)
     elif line.startswith("trace accel="):
         d = kv(line)
         key = (scene, d["rays"], d["accel"])
-        entry = ours.setdefault(key, {"build": cur_build})
-        entry[d["threads"]] = d
-    elif line.startswith("memory "):
-        pass
-print("| mesh | rays | accel | ours Mrays/s/core | Embree rtcIntersect1 Mrays/s/core | ratio | 2 threads / 1 (wall) | build ms ours | Embree MEDIUM 1T ms | bytes/tri | mismatches |")
-print("|---|---|---|---|---|---|---|---|---|---|---|")
+        if key not in ours:
+            order.append(key)
+            ours[key] = {"build_ms": 1e30, "best": 0.0, "median": 0.0, "wall2": 0.0, "wall1": 0.0}
+        e = ours[key]
+        e["build_ms"] = min(e["build_ms"], float(cur_build["wall_ms_best"]))
+        e["bytes"] = cur_build["bytes_per_triangle"]
+        if d["threads"] == "1":
+            e["best"] = max(e["best"], float(d["mrays_per_core_cpu_best"]))
+            e["median"] = max(e["median"], float(d["mrays_per_core_cpu_median"]))
+            e["wall1"] = max(e["wall1"], float(d["mrays_wall_median"]))
+            e["mismatches"] = d["mismatches"]
+        else:
+            e["wall2"] = max(e["wall2"], float(d["mrays_wall_median"]))
+print("| mesh | rays | accel | ours Mrays/s/core | Embree rtcIntersect1 Mrays/s/core | ratio | ratio of medians | 2 threads / 1 (wall) | build ms ours | Embree MEDIUM 1T ms | bytes/tri | mismatches |")
+print("|---|---|---|---|---|---|---|---|---|---|---|---|")
 ratios = {}
-for (scene, rays, accel), e in ours.items():
-    one = e["1"]
-    two = e.get("2", one)
-    r = float(one["mrays_per_core_cpu_median"])
+for key in order:
+    scene, rays, accel = key
+    e = ours[key]
     emb = embree.get((scene, rays), float("nan"))
-    ratio = r / emb
+    ratio = e["best"] / emb
+    ratio_med = e["median"] / embree_med.get((scene, rays), float("nan"))
     ratios.setdefault((accel, rays), []).append((scene, ratio))
-    speed2 = float(two["mrays_wall_median"]) / float(one["mrays_wall_median"])
-    b = e["build"]
-    print(f"| {scene} | {rays} | {accel} | {r:.2f} | {emb:.2f} | {ratio:.2f} | {speed2:.2f} | {float(b['wall_ms_best']):.1f} | {builds.get(scene, float('nan')):.1f} | {float(b['bytes_per_triangle']):.1f} | {one['mismatches']} |")
+    speed2 = e["wall2"] / e["wall1"] if e["wall1"] else float("nan")
+    print(f"| {scene} | {rays} | {accel} | {e['best']:.2f} | {emb:.2f} | {ratio:.2f} | {ratio_med:.2f} | {speed2:.2f} | {e['build_ms']:.1f} | {builds.get(scene, float('nan')):.1f} | {float(e['bytes']):.1f} | {e['mismatches']} |")
 print()
 for (accel, rays), lst in sorted(ratios.items()):
     gm3 = [r for s, r in lst if s in ("bunny", "sphere", "terrain")]

@@ -355,6 +355,7 @@ pub fn run_bench(words: &[String]) -> Result<()> {
             walls.push(t0.elapsed().as_secs_f64());
             cpus.push(process_cpu_seconds() - c0);
         }
+        let cpu_best = cpus.iter().copied().fold(f64::INFINITY, f64::min);
         let (wall, cpu) = (median(&mut walls), median(&mut cpus));
         let hits = out.iter().filter(|t| t.is_finite()).count();
         let sum_t: f64 = out.iter().filter(|t| t.is_finite()).map(|&t| t as f64).sum();
@@ -362,7 +363,7 @@ pub fn run_bench(words: &[String]) -> Result<()> {
         println!(
             "trace accel={} rays={label} query={} threads={threads} nrays={valid} hits={hits} sum_t={:.6} \
              wall_ms_median={:.3} cpu_ms_median={:.3} mrays_wall_median={:.3} mrays_per_core_cpu_median={:.3} \
-             mismatches={} isect_per_ray={:.2} cells_per_ray={:.2}",
+             mrays_per_core_cpu_best={:.3} mismatches={} isect_per_ray={:.2} cells_per_ray={:.2}",
             accel_name(a.accel),
             if a.query == Query::Closest { "closest" } else { "any" },
             if a.query == Query::Closest { sum_t } else { 0.0 },
@@ -370,6 +371,7 @@ pub fn run_bench(words: &[String]) -> Result<()> {
             cpu * 1e3,
             n / wall * 1e-6,
             n / cpu.max(1e-9) * 1e-6,
+            n / cpu_best.max(1e-9) * 1e-6,
             mismatches(&rays, &out, a.query),
             counted.intersections as f64 / n.max(1.0),
             counted.cells_traversed as f64 / n.max(1.0)

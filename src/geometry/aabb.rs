@@ -91,8 +91,11 @@ impl Aabb {
             if ta > tb {
                 std::mem::swap(&mut ta, &mut tb);
             }
-            t0 = t0.max(ta);
-            t1 = t1.min(tb);
+            // Plain compares (one maxss/minss each): with d != 0 and finite
+            // inputs no NaN arises, and f32::max's NaN rules cost
+            // instructions on the grid's per-ray path.
+            t0 = if ta > t0 { ta } else { t0 };
+            t1 = if tb < t1 { tb } else { t1 };
             if t0 > t1 {
                 return None;
             }

@@ -89,6 +89,19 @@ impl GridGeometry {
     }
 }
 
+/// `max` as one `maxss`: no NaN reaches the walk (its setup rejects a NaN
+/// or infinite start), so the NaN rules of `f32::max` only cost instructions.
+#[inline(always)]
+fn max_f(a: f32, b: f32) -> f32 {
+    if a > b { a } else { b }
+}
+
+/// The exit distance of a cell: the crossing, clamped to the segment.
+#[inline(always)]
+fn exit_clamp(crossing: f32, t_end: f32, t: f32) -> f32 {
+    max_f(if crossing < t_end { crossing } else { t_end }, t)
+}
+
 /// One cell of a walk.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct CellStep {
@@ -213,7 +226,7 @@ impl Iterator for GridWalk {
         let item = CellStep {
             cell: [self.cell[0] as u32, self.cell[1] as u32, self.cell[2] as u32],
             t_enter: self.t,
-            t_exit: crossing.min(self.t_end).max(self.t),
+            t_exit: exit_clamp(crossing, self.t_end, self.t),
             entered_normal: self.normal,
         };
         if crossing >= self.t_end {
@@ -223,7 +236,7 @@ impl Iterator for GridWalk {
             if self.cell[axis] < 0 || self.cell[axis] >= self.cells[axis] {
                 self.done = true;
             }
-            self.t = self.t.max(crossing);
+            self.t = max_f(self.t, crossing);
             self.t_next[axis] += self.t_delta[axis];
             self.normal = axis_normal(axis, -(self.step[axis] as f32));
         }
@@ -262,11 +275,13 @@ impl GridGeometry {
         let mut index = self.linear(w.cell.map(|c| c as u32));
         loop {
             // Nearest boundary; ties go to the lowest axis (as GridWalk).
+            // Branching on the axis measured faster than computing it and
+            // indexing arrays (the state then leaves the registers).
             let y_first = ty < tx;
             let xy = if y_first { ty } else { tx };
             let z_first = tz < xy;
             let crossing = if z_first { tz } else { xy };
-            if visit(index, crossing.min(t_end).max(t)) || crossing >= t_end {
+            if visit(index, exit_clamp(crossing, t_end, t)) || crossing >= t_end {
                 return;
             }
             if z_first {
@@ -291,7 +306,7 @@ impl GridGeometry {
                 index = index.wrapping_add_signed(sx);
                 tx += dx;
             }
-            t = t.max(crossing);
+            t = max_f(t, crossing);
         }
     }
 }
