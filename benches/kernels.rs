@@ -1,6 +1,6 @@
 //! Micro-benchmarks of the hot kernels: one ray/triangle test, four at once
 //! (SSE block), one 4-wide and one 8-wide ray/box test (SIMD and scalar),
-//! one 3DDDA step.
+//! one 3DDDA step (the reference iterator and the tracer's walk).
 //!
 //! `cargo bench --bench kernels`. Wall times on this shared machine are
 //! noisy; compare runs made back to back, or count instructions with
@@ -12,6 +12,25 @@ use gridtrace::accel::bvh::{BoxTest, Boxes, OctantTest, Ray4, SlabRay, Tri4, int
 use gridtrace::accel::grid::GridGeometry;
 use gridtrace::geometry::{Aabb, Ray, Triangle};
 use std::hint::black_box;
+
+/// `n` 8-box tests in a function compiled with AVX2, as the tracer runs them
+/// (called from plain code, the intrinsics would not be inlined).
+///
+/// # Safety
+/// The CPU must support AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn avx2_box_tests(
+    test: &gridtrace::accel::bvh::Avx2<OctantTest<0>>,
+    boxes: &gridtrace::accel::bvh::Boxes8,
+    n: u64,
+) -> u32 {
+    let mut acc = 0;
+    for _ in 0..n {
+        acc ^= black_box(test).test(black_box(boxes), 0.0, f32::INFINITY).1;
+    }
+    acc
+}
 
 fn kernels(c: &mut Criterion) {
     let tri = Triangle::new(
@@ -54,12 +73,15 @@ fn kernels(c: &mut Criterion) {
     });
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx2") {
-        // SAFETY: AVX2 detected. Called from code compiled without AVX2
-        // the intrinsics are not inlined: this measures the kernel plus
-        // calls, an upper bound.
+        // SAFETY: AVX2 detected.
         let avx = unsafe { gridtrace::accel::bvh::Avx2::new(octant) };
-        c.bench_function("ray/8 boxes (AVX2 octant, not inlined)", |b| {
-            b.iter(|| black_box(&avx).test(black_box(&boxes8), 0.0, f32::INFINITY))
+        c.bench_function("ray/8 boxes (AVX2 octant)", |b| {
+            b.iter_custom(|iters| {
+                let start = std::time::Instant::now();
+                // SAFETY: AVX2 detected.
+                black_box(unsafe { avx2_box_tests(&avx, &boxes8, iters) });
+                start.elapsed()
+            })
         });
     }
     c.bench_function("ray/8 boxes (scalar general)", |b| {
@@ -77,6 +99,20 @@ fn kernels(c: &mut Criterion) {
                     black_box(s);
                     steps += 1;
                 }
+            }
+            start.elapsed().mul_f64(iters as f64 / steps as f64)
+        })
+    });
+    c.bench_function("3DDDA walk of 64^3, tracer's walk_cells, per step", |b| {
+        b.iter_custom(|iters| {
+            let start = std::time::Instant::now();
+            let mut steps = 0u64;
+            while steps < iters {
+                grid.walk_cells(black_box(&ray), 0.0, f32::INFINITY, |c, t| {
+                    black_box((c, t));
+                    steps += 1;
+                    false
+                });
             }
             start.elapsed().mul_f64(iters as f64 / steps as f64)
         })

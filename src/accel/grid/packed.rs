@@ -50,7 +50,7 @@ impl NestPolicy {
     /// behind the numbers).
     pub const DEFAULT: NestPolicy = NestPolicy {
         max_depth: 2,
-        threshold: 64,
+        threshold: 256,
         cells_per_prim: super::AUTO_CELLS_PER_PRIM,
     };
 }
