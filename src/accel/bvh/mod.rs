@@ -475,20 +475,12 @@ impl Bvh {
         if entry & GENERIC_BIT == 0 {
             stats.intersections += count as u64;
             for b in first..first + blocks(count) {
-                let (t, mut mask) = self.tri4[b].intersect(ray4, tmin, *t_best);
-                // All lanes were tested against the same bound: keep the
-                // nearest, the lowest lane on a tie, as testing them in
-                // order with a shrinking bound would.
-                while mask != 0 {
-                    let lane = mask.trailing_zeros() as usize;
-                    mask &= mask - 1;
-                    if t[lane] < *t_best {
-                        *t_best = t[lane];
-                        *best = Some(Hit {
-                            t: t[lane],
-                            prim: self.prims[4 * b + lane],
-                        });
-                    }
+                if let Some((lane, t)) = self.tri4[b].nearest(ray4, tmin, *t_best) {
+                    *t_best = t;
+                    *best = Some(Hit {
+                        t,
+                        prim: self.prims[4 * b + lane],
+                    });
                 }
             }
         } else {

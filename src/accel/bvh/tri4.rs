@@ -57,6 +57,24 @@ impl Tri4 {
         }
     }
 
+    /// The lane with the nearest hit in `(tmin, tmax)` and its distance; the
+    /// lowest lane on a tie. All lanes are tested against the same bound, so
+    /// this is what testing them one after another with a shrinking bound
+    /// would keep: the nearest hit that brute force finds.
+    #[inline(always)]
+    pub fn nearest(&self, ray: &Ray4, tmin: f32, tmax: f32) -> Option<(usize, f32)> {
+        let (t, mut mask) = self.intersect(ray, tmin, tmax);
+        let mut best: Option<(usize, f32)> = None;
+        while mask != 0 {
+            let lane = mask.trailing_zeros() as usize;
+            mask &= mask - 1;
+            if best.is_none_or(|(_, b)| t[lane] < b) {
+                best = Some((lane, t[lane]));
+            }
+        }
+        best
+    }
+
     /// The reference: [`Triangle::intersect`] lane by lane.
     pub fn intersect_scalar(&self, ray: &Ray, tmin: f32, tmax: f32) -> ([f32; 4], u32) {
         let mut t_out = [0f32; 4];

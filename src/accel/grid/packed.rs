@@ -247,19 +247,12 @@ impl Level {
             if !blocks.is_empty() {
                 counts[1] += self.lanes_in(&blocks);
                 for b in blocks {
-                    let (t, mut mask) = self.blocks[b].intersect(ray4, tmin, *t_best);
-                    // Nearest lane, the lowest on a tie: what testing the
-                    // lanes in order with a shrinking bound would keep.
-                    while mask != 0 {
-                        let lane = mask.trailing_zeros() as usize;
-                        mask &= mask - 1;
-                        if t[lane] < *t_best {
-                            *t_best = t[lane];
-                            *best = Some(Hit {
-                                t: t[lane],
-                                prim: PrimRef::new(Shape::Triangle, self.block_tris[b][lane] as usize),
-                            });
-                        }
+                    if let Some((lane, t)) = self.blocks[b].nearest(ray4, tmin, *t_best) {
+                        *t_best = t;
+                        *best = Some(Hit {
+                            t,
+                            prim: PrimRef::new(Shape::Triangle, self.block_tris[b][lane] as usize),
+                        });
                     }
                 }
             }
