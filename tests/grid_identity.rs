@@ -340,3 +340,37 @@ fn course_scenes_identical_with_grids_a5_a6() {
     let n: usize = (5..=6).map(identity_for_assignment).sum();
     assert!(n > 40, "compared only {n} renders");
 }
+
+/// The command line reaches every structure: `-accel nested`, `-mailbox`,
+/// `-accel bvh` and `-grid auto` render the picture brute force renders, and
+/// the statistics name the grid they used.
+#[test]
+fn command_line_structures_render_the_brute_force_picture() {
+    let dir = scratch_dir("cli-structures");
+    let input = scenes_dir().join("assignment6/scene6_06_bunny_mesh_5k.txt");
+    let input = input.to_str().unwrap();
+    let render = |name: &str, extra: &[&str]| {
+        let out = format!("{name}.tga");
+        let mut args = vec!["-input", input, "-size", "48", "48", "-output", &out];
+        args.extend_from_slice(extra);
+        let o = gridtrace(&args, &dir);
+        assert!(o.status.success(), "{extra:?}: {}", String::from_utf8_lossy(&o.stderr));
+        (
+            read_tga(&dir.join(&out)).2,
+            String::from_utf8_lossy(&o.stdout).into_owned(),
+        )
+    };
+    let (reference, _) = render("brute", &[]);
+    for (name, extra, grid_line) in [
+        ("nested", &["-accel", "nested"][..], true),
+        ("nested-sized", &["-accel", "nested", "-grid", "3", "3", "3"][..], true),
+        ("mailbox", &["-grid", "auto", "-mailbox"][..], true),
+        ("packed", &["-grid", "7", "5", "9"][..], true),
+        ("bvh", &["-accel", "bvh"][..], false),
+    ] {
+        let (img, stats) = render(name, extra);
+        assert!(img == reference, "{extra:?} differs from brute force");
+        let cells = stats.lines().find(|l| l.contains("num grid cells")).unwrap_or_default();
+        assert_eq!(!cells.contains("0 (0x0x0)"), grid_line, "{extra:?}: {cells}");
+    }
+}
