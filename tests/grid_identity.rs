@@ -193,8 +193,14 @@ fn check_scene(prims: &[Prim], cells: [u32; 3], rays: &[(Ray, f32)]) -> Result<(
 }
 
 proptest! {
-    // GRIDTRACE_PROPTEST_CASES raises the count for a long soak.
-    #![proptest_config(ProptestConfig { cases: soak_cases(400), ..ProptestConfig::default() })]
+    // GRIDTRACE_PROPTEST_CASES raises the count for a long soak; the
+    // allowance for rejected inputs (filtered directions) grows with it.
+    #![proptest_config(ProptestConfig {
+        cases: soak_cases(400),
+        max_local_rejects: 65_536.max(soak_cases(400) * 4),
+        max_global_rejects: 1024.max(soak_cases(400) / 4),
+        ..ProptestConfig::default()
+    })]
 
     #[test]
     fn grid_closest_and_any_hit_match_brute_force(
