@@ -66,8 +66,8 @@ pub const FLAGS: &[FlagSpec] = &[
     ),
     flag(
         "accel",
-        "linear|grid|bvh|auto",
-        "acceleration structure (default: linear, or grid with -grid)",
+        "linear|grid|nested|bvh|auto",
+        "acceleration structure (default: linear, or grid with -grid; nested: child grids in crowded cells)",
     ),
     flag(
         "mailbox",

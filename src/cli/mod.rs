@@ -33,7 +33,7 @@ subcommands:
                                            the cells a ray visits (3DDDA), one line each
   sweep -input F -size W H [--from 1 --to 64] [--repeat 3] [--csv F] [--svg F] [render flags]
                                            time, intersections/ray, cells/ray against grid resolution
-  bench --obj MESH.obj --rays FILE.rays [--accel linear|grid|bvh] [--grid auto|NX,NY,NZ]
+  bench --obj MESH.obj --rays FILE.rays [--accel linear|grid|nested|bvh] [--grid auto|NX,NY,NZ]
         [--query closest|any] [--threads N] [--repeat R]
                                            trace an embree_bench ray file; key=value figures, mismatches
   contact-sheet --scenes DIR [-output F]   every course command line, tiled into one labelled PNG
