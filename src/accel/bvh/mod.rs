@@ -94,6 +94,23 @@ fn leaf_range(e: u32) -> (usize, usize) {
     )
 }
 
+/// Boxes are culled against a distance widened by the rounding of hit
+/// distances, which grows with the origin's coordinates: two coplanar
+/// primitives whose computed t differ by an ulp are both tested, so the
+/// nearest is the one brute force finds. This is the origin's share, per
+/// ray; dividing by the largest direction component instead of the length
+/// (no square root) only makes it larger.
+#[inline(always)]
+fn origin_slack(ray: &Ray) -> f32 {
+    ray.origin.abs().max_element() * (32.0 * f32::EPSILON) / ray.direction.abs().max_element()
+}
+
+/// `t` widened by its own rounding and the ray's [`origin_slack`].
+#[inline(always)]
+fn widen(t: f32, origin_slack: f32) -> f32 {
+    t + t.abs() * (32.0 * f32::EPSILON) + origin_slack
+}
+
 /// Blocks of four a leaf of `n` primitives takes.
 #[inline(always)]
 fn blocks(n: usize) -> usize {
@@ -133,15 +150,10 @@ impl LeafWriter<'_> {
         let items = &self.items[start..start + count];
         let generic = items.iter().any(|it| it.prim.shape() != Shape::Triangle);
         for chunk in items.chunks(4) {
-            let mut block = Tri4::default();
-            for (lane, it) in chunk.iter().enumerate() {
-                self.prims.push(it.prim);
-                if it.prim.shape() == Shape::Triangle {
-                    block.set(lane, &self.world.triangles[it.prim.index()]);
-                }
-            }
+            self.prims.extend(chunk.iter().map(|it| it.prim));
             self.prims.resize(self.prims.len().next_multiple_of(4), FILLER);
-            self.tri4.push(block);
+            self.tri4
+                .push(Tri4::from_prims(self.world, chunk.iter().map(|it| it.prim)));
         }
         leaf_entry(first_block, count, generic)
     }
@@ -400,15 +412,6 @@ impl Bvh {
         }
     }
 
-    /// Nodes are 4 or 8 wide.
-    pub fn width(&self) -> usize {
-        match &self.nodes {
-            Nodes::Four(_) => 4,
-            #[cfg(target_arch = "x86_64")]
-            Nodes::Eight(_) => 8,
-        }
-    }
-
     fn build_nodes<const W: usize>(world: &World) -> (Vec<Node<W>>, Vec<PrimRef>, Vec<Tri4>) {
         let mut items: Vec<Item> = world
             .bounded_prims()
@@ -508,17 +511,9 @@ impl Bvh {
     ) -> bool {
         let (first, count) = leaf_range(entry);
         if entry & GENERIC_BIT == 0 {
-            for b in first..first + blocks(count) {
-                let (_, mask) = self.tri4[b].intersect(ray4, tmin, tmax);
-                if mask != 0 {
-                    // Count the lanes a scalar loop would have reached.
-                    let lanes = 4 * (b - first) + mask.trailing_zeros() as usize + 1;
-                    stats.intersections += lanes as u64;
-                    return true;
-                }
-            }
-            stats.intersections += count as u64;
-            false
+            let hit = Tri4::first_hit(&self.tri4[first..first + blocks(count)], ray4, tmin, tmax);
+            stats.intersections += hit.unwrap_or(count) as u64;
+            hit.is_some()
         } else {
             self.prims[4 * first..4 * first + count]
                 .iter()
@@ -547,15 +542,8 @@ impl Bvh {
             return best;
         }
         let ray4 = Ray4::new(ray);
-        // Boxes are culled against the best hit widened by the rounding of
-        // the hit distances themselves (which grows with the origin's
-        // coordinates): two coplanar primitives whose computed t differ by
-        // an ulp are both tested, so the nearest is the one brute force finds.
-        // Dividing by the largest direction component instead of the length
-        // (no square root) only makes the slack larger.
-        let origin_slack = ray.origin.abs().max_element() * (32.0 * f32::EPSILON) / ray.direction.abs().max_element();
-        let widen = |t: f32| t + t.abs() * (32.0 * f32::EPSILON) + origin_slack;
-        let mut cull = widen(t_best);
+        let slack = origin_slack(ray);
+        let mut cull = widen(t_best, slack);
         // Entries: a node index, or a leaf (see `leaf_entry`).
         let mut stack = Stack::<(u32, f32)>::new();
         let mut cur = 0u32;
@@ -596,7 +584,7 @@ impl Bvh {
                 let before = t_best;
                 self.leaf_closest(world, cur, ray, &ray4, tmin, &mut t_best, &mut best, stats);
                 if t_best != before {
-                    cull = widen(t_best);
+                    cull = widen(t_best, slack);
                 }
             }
             loop {
@@ -633,10 +621,7 @@ impl Bvh {
             return false;
         }
         let ray4 = Ray4::new(ray);
-        // Dividing by the largest direction component instead of the length
-        // (no square root) only makes the slack larger.
-        let origin_slack = ray.origin.abs().max_element() * (32.0 * f32::EPSILON) / ray.direction.abs().max_element();
-        let t_limit = tmax + tmax.abs() * (32.0 * f32::EPSILON) + origin_slack;
+        let t_limit = widen(tmax, origin_slack(ray));
         let mut stack = Stack::<u32>::new();
         let mut cur = 0u32;
         loop {

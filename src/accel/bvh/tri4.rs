@@ -11,6 +11,7 @@
 //! property test holds them to it.
 
 use crate::geometry::{Ray, Triangle};
+use crate::world::{PrimRef, Shape, World};
 
 /// Lanes without a triangle hold zero edges: their determinant is zero and
 /// they never hit.
@@ -30,6 +31,18 @@ impl Tri4 {
         let mut b = Tri4::default();
         for (lane, t) in tris.iter().enumerate() {
             b.set(lane, t);
+        }
+        b
+    }
+
+    /// The triangles among up to four primitives, lane by lane; lanes of
+    /// other shapes stay empty.
+    pub fn from_prims(world: &World, prims: impl IntoIterator<Item = PrimRef>) -> Self {
+        let mut b = Tri4::default();
+        for (lane, p) in prims.into_iter().enumerate() {
+            if p.shape() == Shape::Triangle {
+                b.set(lane, &world.triangles[p.index()]);
+            }
         }
         b
     }
@@ -73,6 +86,17 @@ impl Tri4 {
             }
         }
         best
+    }
+
+    /// Whether any block is hit in `(tmin, tmax)`: `Some(n)` with the lanes
+    /// a one-triangle-at-a-time loop would have tested up to the first hit
+    /// (for the statistics), `None` when nothing is hit.
+    #[inline(always)]
+    pub fn first_hit(blocks: &[Tri4], ray: &Ray4, tmin: f32, tmax: f32) -> Option<usize> {
+        blocks.iter().enumerate().find_map(|(i, b)| {
+            let (_, mask) = b.intersect(ray, tmin, tmax);
+            (mask != 0).then(|| 4 * i + mask.trailing_zeros() as usize + 1)
+        })
     }
 
     /// The reference: [`Triangle::intersect`] lane by lane.

@@ -249,10 +249,6 @@ impl Grid {
         self
     }
 
-    pub fn is_mailboxed(&self) -> bool {
-        self.mailbox
-    }
-
     pub fn geometry(&self) -> &GridGeometry {
         &self.geometry
     }

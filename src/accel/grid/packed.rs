@@ -170,13 +170,11 @@ impl Level {
             }
             let tris = here.iter().take_while(|p| p.shape() == Shape::Triangle).count();
             for chunk in here[..tris].chunks(4) {
-                let mut block = Tri4::default();
                 let mut ids = [NO_TRIANGLE; 4];
-                for (lane, p) in chunk.iter().enumerate() {
-                    block.set(lane, &world.triangles[p.index()]);
-                    ids[lane] = p.index() as u32;
+                for (id, p) in ids.iter_mut().zip(chunk) {
+                    *id = p.index() as u32;
                 }
-                level.blocks.push(block);
+                level.blocks.push(Tri4::from_prims(world, chunk.iter().copied()));
                 level.block_tris.push(ids);
             }
             level.others.extend_from_slice(&here[tris..]);
@@ -292,17 +290,13 @@ impl Level {
                 return true;
             }
             let blocks = here.block as usize..next.block as usize;
-            for b in blocks.clone() {
-                let (_, mask) = self.blocks[b].intersect(ray4, tmin, tmax);
-                if mask != 0 {
-                    // Count the lanes a scalar loop would have reached.
-                    counts[1] += (4 * (b - blocks.start) + mask.trailing_zeros() as usize + 1) as u64;
+            if !blocks.is_empty() {
+                let first = Tri4::first_hit(&self.blocks[blocks.clone()], ray4, tmin, tmax);
+                counts[1] += first.map_or_else(|| self.lanes_in(&blocks), |n| n as u64);
+                if first.is_some() {
                     hit = true;
                     return true;
                 }
-            }
-            if !blocks.is_empty() {
-                counts[1] += self.lanes_in(&blocks);
             }
             hit = self.others[here.other as usize..next.other as usize]
                 .iter()
