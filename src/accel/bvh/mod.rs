@@ -101,13 +101,13 @@ fn leaf_range(e: u32) -> (usize, usize) {
 /// ray; dividing by the largest direction component instead of the length
 /// (no square root) only makes it larger.
 #[inline(always)]
-fn origin_slack(ray: &Ray) -> f32 {
+pub(crate) fn origin_slack(ray: &Ray) -> f32 {
     ray.origin.abs().max_element() * (32.0 * f32::EPSILON) / ray.direction.abs().max_element()
 }
 
 /// `t` widened by its own rounding and the ray's [`origin_slack`].
 #[inline(always)]
-fn widen(t: f32, origin_slack: f32) -> f32 {
+pub(crate) fn widen(t: f32, origin_slack: f32) -> f32 {
     t + t.abs() * (32.0 * f32::EPSILON) + origin_slack
 }
 

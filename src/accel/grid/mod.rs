@@ -27,13 +27,12 @@
 mod packed;
 mod walk;
 
-use packed::Level;
 pub use packed::NestPolicy;
+use packed::{CellRay, Level};
 
-pub use walk::{CellStep, GridGeometry, GridWalk};
+pub use walk::{CellStep, GridGeometry, GridWalk, inverse_direction};
 
 use super::Accelerator;
-use super::bvh::Ray4;
 use crate::error::{Error, Result};
 use crate::geometry::overlap::{sphere_box_overlap, triangle_box_overlap};
 use crate::geometry::{Aabb, Ray};
@@ -325,9 +324,15 @@ impl Grid {
         let mut best = world.closest_plane(ray, tmin, tmax, stats);
         let mut t_best = best.map_or(tmax, |h| h.t);
         let mut counts = [0u64; 2];
-        let ray4 = Ray4::new(ray);
-        self.level
-            .closest(world, ray, &ray4, tmin, &mut t_best, &mut best, &mut counts, stats);
+        self.level.closest(
+            world,
+            &CellRay::new(ray),
+            tmin,
+            &mut t_best,
+            &mut best,
+            &mut counts,
+            stats,
+        );
         stats.cells_traversed += counts[0];
         stats.intersections += counts[1];
         best
@@ -340,7 +345,7 @@ impl Grid {
         let mut counts = [0u64; 2];
         let hit = self
             .level
-            .any(world, ray, &Ray4::new(ray), tmin, tmax, &mut counts, stats);
+            .any(world, &CellRay::new(ray), tmin, tmax, &mut counts, stats);
         stats.cells_traversed += counts[0];
         stats.intersections += counts[1];
         hit
@@ -350,21 +355,22 @@ impl Grid {
         let mut best = world.closest_plane(ray, tmin, tmax, stats);
         let mut t_best = best.map_or(tmax, |h| h.t);
         self.in_mailbox(|mut mailbox| {
-            self.geometry.walk_cells(ray, tmin, t_best, |c, t_exit| {
-                stats.cells_traversed += 1;
-                for &p in self.cell_prims_at(c) {
-                    if let Some(mb) = mailbox.as_deref_mut()
-                        && !mb.first_visit(self.dense(p))
-                    {
-                        continue;
+            self.geometry
+                .walk_cells(ray, &inverse_direction(ray), tmin, t_best, |c, t_exit| {
+                    stats.cells_traversed += 1;
+                    for &p in self.cell_prims_at(c) {
+                        if let Some(mb) = mailbox.as_deref_mut()
+                            && !mb.first_visit(self.dense(p))
+                        {
+                            continue;
+                        }
+                        if let Some(t) = world.intersect_prim(p, ray, tmin, t_best, stats) {
+                            t_best = t;
+                            best = Some(Hit { t, prim: p });
+                        }
                     }
-                    if let Some(t) = world.intersect_prim(p, ray, tmin, t_best, stats) {
-                        t_best = t;
-                        best = Some(Hit { t, prim: p });
-                    }
-                }
-                t_best <= t_exit
-            });
+                    t_best <= t_exit
+                });
         });
         best
     }
@@ -375,14 +381,15 @@ impl Grid {
         }
         self.in_mailbox(|mut mailbox| {
             let mut hit = false;
-            self.geometry.walk_cells(ray, tmin, tmax, |c, _| {
-                stats.cells_traversed += 1;
-                hit = self.cell_prims_at(c).iter().any(|&p| {
-                    let first = mailbox.as_deref_mut().is_none_or(|mb| mb.first_visit(self.dense(p)));
-                    first && world.intersect_prim(p, ray, tmin, tmax, stats).is_some()
+            self.geometry
+                .walk_cells(ray, &inverse_direction(ray), tmin, tmax, |c, _| {
+                    stats.cells_traversed += 1;
+                    hit = self.cell_prims_at(c).iter().any(|&p| {
+                        let first = mailbox.as_deref_mut().is_none_or(|mb| mb.first_visit(self.dense(p)));
+                        first && world.intersect_prim(p, ray, tmin, tmax, stats).is_some()
+                    });
+                    hit
                 });
-                hit
-            });
             hit
         })
     }

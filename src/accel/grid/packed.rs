@@ -17,7 +17,7 @@
 //! primitive that could be hit nearer has been tested.
 
 use super::{GridGeometry, insert};
-use crate::accel::bvh::{Ray4, Tri4};
+use crate::accel::bvh::{BoxTest, Boxes4, GeneralTest, OctantTest, Ray4, SlabRay, Tri4, origin_slack, widen};
 use crate::geometry::{Aabb, Ray};
 use crate::stats::RayStats;
 use crate::world::{Hit, PrimRef, Shape, World};
@@ -27,6 +27,60 @@ use glam::Vec3;
 const NO_TRIANGLE: u32 = u32::MAX;
 /// [`PackedCell::child`] of a cell without a child level.
 const NO_CHILD: u32 = u32::MAX;
+/// A cell of at least this many blocks keeps their boxes, and a ray tests
+/// those (four at once) before the blocks. Below it the box test costs more
+/// than the block tests it saves.
+const BOXED_BLOCKS: usize = 3;
+
+/// A ray prepared once for every cell and level it visits: splatted for the
+/// triangle blocks, inverted for the block boxes.
+pub struct CellRay<'a> {
+    pub ray: &'a Ray,
+    slab: SlabRay,
+    /// Which box test fits the ray: its octant (see [`SlabRay::octant`]),
+    /// or [`GENERAL_FORM`] for a ray with a zero direction component.
+    form: u8,
+    ray4: Ray4,
+    /// How far past a distance a box test must look (the BVH's margin).
+    slack: f32,
+}
+
+/// [`CellRay::form`] of rays that take the general box test.
+const GENERAL_FORM: u8 = 8;
+
+impl<'a> CellRay<'a> {
+    #[inline(always)]
+    pub fn new(ray: &'a Ray) -> Self {
+        let slab = SlabRay::new(ray.origin, ray.direction);
+        CellRay {
+            ray,
+            slab,
+            form: if slab.is_oblique() { slab.octant() } else { GENERAL_FORM },
+            ray4: Ray4::new(ray),
+            slack: origin_slack(ray),
+        }
+    }
+
+    /// The mask of the four boxes the ray meets in `[tmin, tmax]`.
+    ///
+    /// The fixed-octant test is chosen here, per group of boxes, rather
+    /// than by compiling the whole walk once per octant as the BVH does:
+    /// nine copies of the walk measured 10% slower on bounce rays (whose
+    /// octants vary from ray to ray), and this branch goes the same way for
+    /// the whole ray.
+    #[inline(always)]
+    fn meets(&self, b: &Boxes4, tmin: f32, tmax: f32) -> u32 {
+        macro_rules! octant {
+            ($($n:literal)*) => {
+                match self.form {
+                    $($n => OctantTest::<$n>::new(&self.slab).test(b, tmin, tmax).1,)*
+                    _ => GeneralTest::new(&self.slab).test(b, tmin, tmax).1,
+                }
+            };
+        }
+        octant!(0 1 2 3 4 5 6 7)
+    }
+}
 
 /// When cells get child grids.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -61,6 +115,9 @@ struct PackedCell {
     block: u32,
     other: u32,
     child: u32,
+    /// First group of the cell's block boxes in [`Level::block_boxes`] (a
+    /// cell of fewer than [`BOXED_BLOCKS`] blocks has none).
+    boxes: u32,
 }
 
 #[derive(Clone, Debug)]
@@ -73,6 +130,10 @@ pub struct Level {
     blocks: Vec<Tri4>,
     /// Triangle index per block lane; [`NO_TRIANGLE`] in unused lanes.
     block_tris: Vec<[u32; 4]>,
+    /// The boxes of a boxed cell's blocks, four to a group, lane `i` of the
+    /// cell's group `g` bounding its block `4 g + i`; unused lanes hold the
+    /// inverted box, which no ray meets.
+    block_boxes: Vec<Boxes4>,
     others: Vec<PrimRef>,
     children: Vec<Level>,
     /// Bit per cell, set when the cell holds anything. Most cells of a mesh
@@ -131,6 +192,7 @@ impl Level {
             cells: Vec::with_capacity(count + 1),
             blocks: Vec::new(),
             block_tris: Vec::new(),
+            block_boxes: Vec::new(),
             others: Vec::new(),
             children: Vec::new(),
             occupied: vec![0; count.div_ceil(64)],
@@ -141,13 +203,18 @@ impl Level {
                 block: level.blocks.len() as u32,
                 other: level.others.len() as u32,
                 child: NO_CHILD,
+                boxes: level.block_boxes.len() as u32,
             };
+            if list.is_empty() {
+                level.cells.push(entry);
+                continue;
+            }
             // A crowded cell's small primitives go to a child grid; the ones
             // spanning most of the cell (a floor, a wall) stay here, or they
             // would stretch the child over the whole cell and crowd it.
-            let cell = geometry.cell_bounds(geometry.cell_at(c));
-            let mut here: Vec<PrimRef> = list.to_vec();
+            let mut kept_here = None;
             if depth < policy.max_depth && list.len() > policy.threshold {
+                let cell = geometry.cell_bounds(geometry.cell_at(c));
                 let (big, small): (Vec<PrimRef>, Vec<PrimRef>) =
                     list.iter().partition(|&&p| spans_cell(&world.bounds_of(p), &cell));
                 if small.len() > policy.threshold {
@@ -165,17 +232,33 @@ impl Level {
                         policy,
                         depth + 1,
                     ));
-                    here = big;
+                    kept_here = Some(big);
                 }
             }
+            let here = kept_here.as_deref().unwrap_or(list);
             let tris = here.iter().take_while(|p| p.shape() == Shape::Triangle).count();
-            for chunk in here[..tris].chunks(4) {
+            // Blocks take the triangles in insertion (mesh) order, which in
+            // real meshes keeps neighbours together: their boxes are tight
+            // (sorting them along a Morton curve measured no fewer tests).
+            let boxed = tris.div_ceil(4) >= BOXED_BLOCKS;
+            for (i, chunk) in here[..tris].chunks(4).enumerate() {
                 let mut ids = [NO_TRIANGLE; 4];
                 for (id, p) in ids.iter_mut().zip(chunk) {
                     *id = p.index() as u32;
                 }
                 level.blocks.push(Tri4::from_prims(world, chunk.iter().copied()));
                 level.block_tris.push(ids);
+                if boxed {
+                    if i % 4 == 0 {
+                        level.block_boxes.push(Boxes4::EMPTY);
+                    }
+                    let b = chunk.iter().fold(Aabb::EMPTY, |b, &p| b.union(world.bounds_of(p)));
+                    level
+                        .block_boxes
+                        .last_mut()
+                        .expect("group pushed")
+                        .set(i % 4, b.min, b.max);
+                }
             }
             level.others.extend_from_slice(&here[tris..]);
             if !here.is_empty() || entry.child != NO_CHILD {
@@ -187,6 +270,7 @@ impl Level {
             block: level.blocks.len() as u32,
             other: level.others.len() as u32,
             child: NO_CHILD,
+            boxes: level.block_boxes.len() as u32,
         });
         level
     }
@@ -196,6 +280,7 @@ impl Level {
         std::mem::size_of_val(self.cells.as_slice())
             + std::mem::size_of_val(self.blocks.as_slice())
             + std::mem::size_of_val(self.block_tris.as_slice())
+            + std::mem::size_of_val(self.block_boxes.as_slice())
             + std::mem::size_of_val(self.others.as_slice())
             + std::mem::size_of_val(self.occupied.as_slice())
             + self.children.iter().map(Level::memory_bytes).sum::<usize>()
@@ -211,11 +296,46 @@ impl Level {
         self.occupied[c / 64] & (1 << (c % 64)) != 0
     }
 
-    /// Triangles held by `blocks` (all lanes but the last block's filler).
+    /// Triangles in block `b` of a cell whose blocks end at `end`: only the
+    /// last is partly filler.
     #[inline(always)]
-    fn lanes_in(&self, blocks: &std::ops::Range<usize>) -> u64 {
-        let last = &self.block_tris[blocks.end - 1];
-        (4 * (blocks.len() - 1) + last.iter().filter(|&&t| t != NO_TRIANGLE).count()) as u64
+    fn lanes_of(&self, b: usize, end: usize) -> u64 {
+        if b + 1 < end {
+            4
+        } else {
+            self.block_tris[b].iter().filter(|&&t| t != NO_TRIANGLE).count() as u64
+        }
+    }
+
+    /// The blocks of cell `here` (followed by `next`) that `r` may hit in
+    /// `(tmin, tmax)`, in order: all of them, or, for a boxed cell, those
+    /// whose box the ray meets. `tmax` is read before each group of four.
+    #[inline(always)]
+    fn for_blocks_met(
+        &self,
+        here: PackedCell,
+        next: PackedCell,
+        r: &CellRay,
+        tmin: f32,
+        tmax: impl Fn() -> f32,
+        mut visit: impl FnMut(usize) -> bool,
+    ) -> bool {
+        let (first, end) = (here.block as usize, next.block as usize);
+        if end - first < BOXED_BLOCKS {
+            return (first..end).any(visit);
+        }
+        let groups = &self.block_boxes[here.boxes as usize..next.boxes as usize];
+        for (g, boxes) in groups.iter().enumerate() {
+            let mut met = r.meets(boxes, tmin, widen(tmax(), r.slack));
+            while met != 0 {
+                let b = first + 4 * g + met.trailing_zeros() as usize;
+                met &= met - 1;
+                if visit(b) {
+                    return true;
+                }
+            }
+        }
+        false
     }
 
     /// Nearest hit nearer than `*t_best` in this level, updating `t_best`
@@ -224,44 +344,52 @@ impl Level {
     pub fn closest(
         &self,
         world: &World,
-        ray: &Ray,
-        ray4: &Ray4,
+        r: &CellRay,
         tmin: f32,
         t_best: &mut f32,
         best: &mut Option<Hit>,
         counts: &mut [u64; 2],
         stats: &mut RayStats,
     ) {
-        self.geometry.walk_cells(ray, tmin, *t_best, |c, t_exit| {
-            counts[0] += 1;
-            if !self.is_occupied(c) {
-                return *t_best <= t_exit;
-            }
-            let (here, next) = (self.cells[c], self.cells[c + 1]);
-            if here.child != NO_CHILD {
-                self.children[here.child as usize].closest(world, ray, ray4, tmin, t_best, best, counts, stats);
-            }
-            let blocks = here.block as usize..next.block as usize;
-            if !blocks.is_empty() {
-                counts[1] += self.lanes_in(&blocks);
-                for b in blocks {
-                    if let Some((lane, t)) = self.blocks[b].nearest(ray4, tmin, *t_best) {
+        self.geometry
+            .walk_cells(r.ray, &r.slab.inv_dir, tmin, *t_best, |c, t_exit| {
+                counts[0] += 1;
+                if !self.is_occupied(c) {
+                    return *t_best <= t_exit;
+                }
+                let (here, next) = (self.cells[c], self.cells[c + 1]);
+                if here.child != NO_CHILD {
+                    self.children[here.child as usize].closest(world, r, tmin, t_best, best, counts, stats);
+                }
+                let end = next.block as usize;
+                let t_cur = std::cell::Cell::new(*t_best);
+                self.for_blocks_met(
+                    here,
+                    next,
+                    r,
+                    tmin,
+                    || t_cur.get(),
+                    |b| {
+                        counts[1] += self.lanes_of(b, end);
+                        if let Some((lane, t)) = self.blocks[b].nearest(&r.ray4, tmin, t_cur.get()) {
+                            t_cur.set(t);
+                            *best = Some(Hit {
+                                t,
+                                prim: PrimRef::new(Shape::Triangle, self.block_tris[b][lane] as usize),
+                            });
+                        }
+                        false
+                    },
+                );
+                *t_best = t_cur.get();
+                for &p in &self.others[here.other as usize..next.other as usize] {
+                    if let Some(t) = world.intersect_prim(p, r.ray, tmin, *t_best, stats) {
                         *t_best = t;
-                        *best = Some(Hit {
-                            t,
-                            prim: PrimRef::new(Shape::Triangle, self.block_tris[b][lane] as usize),
-                        });
+                        *best = Some(Hit { t, prim: p });
                     }
                 }
-            }
-            for &p in &self.others[here.other as usize..next.other as usize] {
-                if let Some(t) = world.intersect_prim(p, ray, tmin, *t_best, stats) {
-                    *t_best = t;
-                    *best = Some(Hit { t, prim: p });
-                }
-            }
-            *t_best <= t_exit
-        });
+                *t_best <= t_exit
+            });
     }
 
     /// Whether anything in this level is hit in `(tmin, tmax)`.
@@ -269,38 +397,37 @@ impl Level {
     pub fn any(
         &self,
         world: &World,
-        ray: &Ray,
-        ray4: &Ray4,
+        r: &CellRay,
         tmin: f32,
         tmax: f32,
         counts: &mut [u64; 2],
         stats: &mut RayStats,
     ) -> bool {
         let mut hit = false;
-        self.geometry.walk_cells(ray, tmin, tmax, |c, _| {
+        self.geometry.walk_cells(r.ray, &r.slab.inv_dir, tmin, tmax, |c, _| {
             counts[0] += 1;
             if !self.is_occupied(c) {
                 return false;
             }
             let (here, next) = (self.cells[c], self.cells[c + 1]);
-            if here.child != NO_CHILD
-                && self.children[here.child as usize].any(world, ray, ray4, tmin, tmax, counts, stats)
-            {
+            if here.child != NO_CHILD && self.children[here.child as usize].any(world, r, tmin, tmax, counts, stats) {
                 hit = true;
                 return true;
             }
-            let blocks = here.block as usize..next.block as usize;
-            if !blocks.is_empty() {
-                let first = Tri4::first_hit(&self.blocks[blocks.clone()], ray4, tmin, tmax);
-                counts[1] += first.map_or_else(|| self.lanes_in(&blocks), |n| n as u64);
-                if first.is_some() {
-                    hit = true;
-                    return true;
-                }
-            }
-            hit = self.others[here.other as usize..next.other as usize]
+            let end = next.block as usize;
+            hit = self.for_blocks_met(
+                here,
+                next,
+                r,
+                tmin,
+                || tmax,
+                |b| {
+                    counts[1] += self.lanes_of(b, end);
+                    self.blocks[b].intersect(&r.ray4, tmin, tmax).1 != 0
+                },
+            ) || self.others[here.other as usize..next.other as usize]
                 .iter()
-                .any(|&p| world.intersect_prim(p, ray, tmin, tmax, stats).is_some());
+                .any(|&p| world.intersect_prim(p, r.ray, tmin, tmax, stats).is_some());
             hit
         });
         hit
@@ -313,6 +440,62 @@ mod tests {
     use crate::accel::grid::Grid;
     use crate::accel::{Accelerator, Linear};
     use crate::geometry::Triangle;
+
+    /// A one-cell grid of 10 clusters of 4 triangles (10 blocks, three box
+    /// groups, the last part empty): rays see brute force's hits, and a ray
+    /// aimed at one cluster tests only the blocks whose boxes it meets.
+    #[test]
+    fn boxed_cell_tests_only_the_blocks_a_ray_meets() {
+        let mut world = World::default();
+        for k in 0..10 {
+            let base = Vec3::new(k as f32 * 2.0, (k % 3) as f32, 0.0);
+            for i in 0..4 {
+                let p = base + Vec3::new(0.1 * i as f32, 0.0, 0.05 * i as f32);
+                world
+                    .triangles
+                    .push(Triangle::new(p, p + Vec3::X * 0.5, p + Vec3::Y * 0.5, false));
+                world.triangle_materials.push(0);
+            }
+        }
+        let grid = Grid::build(&world, [1, 1, 1]).unwrap();
+        let level = &grid.level;
+        assert_eq!((level.blocks.len(), level.block_boxes.len()), (10, 3));
+        // Unused lanes of the last group hold the inverted box.
+        assert_eq!(level.block_boxes[2].planes[0][2..], [f32::INFINITY; 2]);
+
+        let mut s = RayStats::default();
+        let mut any_hits = 0;
+        for k in 0..400u32 {
+            // Aimed at a point around cluster k % 10, from an angle.
+            let (u, v) = ((k * 37 % 101) as f32 / 101.0, (k * 61 % 103) as f32 / 103.0);
+            let c = k % 10;
+            let target = Vec3::new(c as f32 * 2.0 + u * 0.9, (c % 3) as f32 + v * 0.6, 0.1);
+            let o = target + Vec3::new(u - 0.5, v - 0.5, 6.0);
+            let ray = Ray::new(o, target - o);
+            let got = grid.intersect(&world, &ray, 0.0, f32::INFINITY, &mut s);
+            assert_eq!(
+                got,
+                Linear.intersect(&world, &ray, 0.0, f32::INFINITY, &mut s),
+                "ray {k}"
+            );
+            assert_eq!(
+                grid.occluded(&world, &ray, 0.0, f32::INFINITY, &mut s),
+                got.is_some(),
+                "shadow ray {k}"
+            );
+            any_hits += got.is_some() as usize;
+        }
+        assert!(any_hits > 100, "the rays must hit something: {any_hits}");
+
+        // Straight down the z axis through the middle of cluster 4 only.
+        let ray = Ray::new(Vec3::new(8.2, 1.2, 5.0), Vec3::new(0.0, 0.0, -1.0));
+        let mut s = RayStats::default();
+        let hit = grid
+            .intersect(&world, &ray, 0.0, f32::INFINITY, &mut s)
+            .expect("hits cluster 4");
+        assert!((16..20).contains(&hit.prim.index()), "{hit:?}");
+        assert_eq!((s.intersections, s.cells_traversed), (4, 1));
+    }
 
     /// A dense cluster of small triangles on a floor spanning the room: the
     /// cluster's cell gets a child, the floor stays with the parent.

@@ -19,15 +19,20 @@ pub struct GridGeometry {
     pub bounds: Aabb,
     pub cells: [u32; 3],
     pub cell_size: Vec3,
+    /// `1 / cell_size`: locating a point multiplies (a division per axis
+    /// was a visible part of each walk's setup).
+    pub inv_cell_size: Vec3,
 }
 
 impl GridGeometry {
     pub fn new(bounds: Aabb, cells: [u32; 3]) -> Self {
         let n = Vec3::new(cells[0] as f32, cells[1] as f32, cells[2] as f32);
+        let cell_size = bounds.extent() / n;
         GridGeometry {
             bounds,
             cells,
-            cell_size: bounds.extent() / n,
+            cell_size,
+            inv_cell_size: Vec3::ONE / cell_size,
         }
     }
 
@@ -69,7 +74,7 @@ impl GridGeometry {
 
     /// The cell holding point `p`, clamped into the grid.
     pub fn cell_of(&self, p: Vec3) -> [u32; 3] {
-        let rel = (p - self.bounds.min) / self.cell_size;
+        let rel = (p - self.bounds.min) * self.inv_cell_size;
         let mut c = [0u32; 3];
         for a in 0..3 {
             // Truncation is floor for the non-negative values kept; `as`
@@ -87,6 +92,42 @@ impl GridGeometry {
     pub fn walk(&self, ray: &Ray, tmin: f32, tmax: f32) -> GridWalk {
         GridWalk::new(self, ray, tmin, tmax)
     }
+}
+
+/// `1 / d` per axis of the ray's direction, 0 where `d` is (those axes are
+/// never divided by): what the walk's setup multiplies by. The same values
+/// as `SlabRay::new`'s, so one serves both.
+#[inline(always)]
+pub fn inverse_direction(ray: &Ray) -> [f32; 3] {
+    ray.direction.to_array().map(|d| if d == 0.0 { 0.0 } else { 1.0 / d })
+}
+
+/// [`Aabb::clip`] with the ray's reciprocal direction given (0 where the
+/// direction is).
+#[inline(always)]
+fn clip(b: &Aabb, ray: &Ray, inv: &[f32; 3], tmin: f32, tmax: f32) -> Option<(f32, f32)> {
+    let (mut t0, mut t1) = (tmin, tmax);
+    #[allow(clippy::needless_range_loop)] // the ray and the box share the axis index
+    for axis in 0..3 {
+        let (o, lo, hi) = (ray.origin[axis], b.min[axis], b.max[axis]);
+        if ray.direction[axis] == 0.0 {
+            if o < lo || o > hi {
+                return None;
+            }
+            continue;
+        }
+        let mut ta = (lo - o) * inv[axis];
+        let mut tb = (hi - o) * inv[axis];
+        if ta > tb {
+            std::mem::swap(&mut ta, &mut tb);
+        }
+        t0 = max_f(ta, t0);
+        t1 = if tb < t1 { tb } else { t1 };
+        if t0 > t1 {
+            return None;
+        }
+    }
+    Some((t0, t1))
 }
 
 /// `max` as one `maxss`: no NaN reaches the walk (its setup rejects a NaN
@@ -136,13 +177,13 @@ fn axis_normal(axis: usize, sign: f32) -> Vec3 {
 
 impl GridWalk {
     pub fn new(g: &GridGeometry, ray: &Ray, tmin: f32, tmax: f32) -> Self {
-        Self::setup::<true>(g, ray, tmin, tmax)
+        Self::setup::<true>(g, ray, &inverse_direction(ray), tmin, tmax)
     }
 
     /// The walk's starting state; the entered-face normal only when
     /// `NORMAL` (the tracer's hot path does not need it).
     #[inline(always)]
-    fn setup<const NORMAL: bool>(g: &GridGeometry, ray: &Ray, tmin: f32, tmax: f32) -> Self {
+    fn setup<const NORMAL: bool>(g: &GridGeometry, ray: &Ray, inv: &[f32; 3], tmin: f32, tmax: f32) -> Self {
         let mut walk = GridWalk {
             cell: [0; 3],
             cells: g.cells.map(|n| n as i64),
@@ -154,7 +195,9 @@ impl GridWalk {
             normal: Vec3::ZERO,
             done: true,
         };
-        let Some((t0, t1)) = g.bounds.clip(ray, tmin, tmax) else {
+        // One reciprocal per axis serves the clip, the first crossings and
+        // the steps (the clip is `Aabb::clip`'s, operation for operation).
+        let Some((t0, t1)) = clip(&g.bounds, ray, inv, tmin, tmax) else {
             return walk;
         };
         if t0.partial_cmp(&t1) == Some(std::cmp::Ordering::Greater) || t0.is_nan() || t0.is_infinite() {
@@ -190,13 +233,13 @@ impl GridWalk {
             if d > 0.0 {
                 walk.step[a] = 1;
                 let boundary = g.bounds.min[a] + (start[a] + 1) as f32 * g.cell_size[a];
-                walk.t_next[a] = (boundary - ray.origin[a]) / d;
-                walk.t_delta[a] = g.cell_size[a] / d;
+                walk.t_next[a] = (boundary - ray.origin[a]) * inv[a];
+                walk.t_delta[a] = g.cell_size[a] * inv[a];
             } else if d < 0.0 {
                 walk.step[a] = -1;
                 let boundary = g.bounds.min[a] + start[a] as f32 * g.cell_size[a];
-                walk.t_next[a] = (boundary - ray.origin[a]) / d;
-                walk.t_delta[a] = -g.cell_size[a] / d;
+                walk.t_next[a] = (boundary - ray.origin[a]) * inv[a];
+                walk.t_delta[a] = -g.cell_size[a] * inv[a];
             }
         }
         walk.t = t0;
@@ -254,8 +297,18 @@ impl GridGeometry {
     /// the steps left before each axis leaves the grid, and no normals are
     /// made.
     #[inline(always)]
-    pub fn walk_cells(&self, ray: &Ray, tmin: f32, tmax: f32, mut visit: impl FnMut(usize, f32) -> bool) {
-        let w = GridWalk::setup::<false>(self, ray, tmin, tmax);
+    ///
+    /// `inv_dir` is [`inverse_direction`]`(ray)`, made once per ray for
+    /// every level a nested grid walks.
+    pub fn walk_cells(
+        &self,
+        ray: &Ray,
+        inv_dir: &[f32; 3],
+        tmin: f32,
+        tmax: f32,
+        mut visit: impl FnMut(usize, f32) -> bool,
+    ) {
+        let w = GridWalk::setup::<false>(self, ray, inv_dir, tmin, tmax);
         if w.done {
             return;
         }
@@ -391,7 +444,7 @@ mod tests {
             }
             // The tracer's walk is the same walk.
             let mut fast: Vec<(usize, u32)> = Vec::new();
-            g.walk_cells(&ray, tmin, tmax, |index, t_exit| {
+            g.walk_cells(&ray, &inverse_direction(&ray), tmin, tmax, |index, t_exit| {
                 fast.push((index, t_exit.to_bits()));
                 false
             });
