@@ -158,6 +158,22 @@ fn child_bounds(world: &World, list: &[PrimRef], cell: &Aabb, parent_slack: Vec3
     clipped.padded(pad)
 }
 
+/// The box of the first `lanes` triangles of a block, from the block's own
+/// vertex and edges (already at hand; the world's per-triangle boxes were a
+/// tenth of the grid build), padded as `World::bounds_of` pads: the points
+/// the block's test can hit lie inside.
+fn block_bounds(block: &Tri4, lanes: usize) -> Aabb {
+    let mut b = Aabb::EMPTY;
+    for lane in 0..lanes {
+        let v0 = Vec3::new(block.v0[0][lane], block.v0[1][lane], block.v0[2][lane]);
+        let e1 = Vec3::new(block.e1[0][lane], block.e1[1][lane], block.e1[2][lane]);
+        let e2 = Vec3::new(block.e2[0][lane], block.e2[1][lane], block.e2[2][lane]);
+        let (v1, v2) = (v0 + e1, v0 + e2);
+        b = b.union(Aabb::new(v0.min(v1).min(v2), v0.max(v1).max(v2)));
+    }
+    b.padded(b.min.abs().max(b.max.abs()) * (4.0 * f32::EPSILON))
+}
+
 /// Whether a primitive's box covers at least half the cell along two axes.
 fn spans_cell(b: &Aabb, cell: &Aabb) -> bool {
     let covered = b.max.min(cell.max) - b.min.max(cell.min);
@@ -187,12 +203,23 @@ impl Level {
         depth: u32,
     ) -> Level {
         let count = cell_start.len() - 1;
+        // Room for every cell's blocks and box groups as if none had a child
+        // (growing them by doubling copied tens of megabytes per build).
+        let (mut nblocks, mut ngroups) = (0, 0);
+        for c in 0..count {
+            let list = &refs[cell_start[c] as usize..cell_start[c + 1] as usize];
+            let blocks = list.iter().filter(|p| p.shape() == Shape::Triangle).count().div_ceil(4);
+            nblocks += blocks;
+            if blocks >= BOXED_BLOCKS {
+                ngroups += blocks.div_ceil(4);
+            }
+        }
         let mut level = Level {
             geometry,
             cells: Vec::with_capacity(count + 1),
-            blocks: Vec::new(),
-            block_tris: Vec::new(),
-            block_boxes: Vec::new(),
+            blocks: Vec::with_capacity(nblocks),
+            block_tris: Vec::with_capacity(nblocks),
+            block_boxes: Vec::with_capacity(ngroups),
             others: Vec::new(),
             children: Vec::new(),
             occupied: vec![0; count.div_ceil(64)],
@@ -246,13 +273,14 @@ impl Level {
                 for (id, p) in ids.iter_mut().zip(chunk) {
                     *id = p.index() as u32;
                 }
-                level.blocks.push(Tri4::from_prims(world, chunk.iter().copied()));
+                let block = Tri4::from_prims(world, chunk.iter().copied());
+                level.blocks.push(block);
                 level.block_tris.push(ids);
                 if boxed {
                     if i % 4 == 0 {
                         level.block_boxes.push(Boxes4::EMPTY);
                     }
-                    let b = chunk.iter().fold(Aabb::EMPTY, |b, &p| b.union(world.bounds_of(p)));
+                    let b = block_bounds(&block, chunk.len());
                     level
                         .block_boxes
                         .last_mut()
@@ -265,6 +293,12 @@ impl Level {
                 level.occupied[c / 64] |= 1 << (c % 64);
             }
             level.cells.push(entry);
+        }
+        if !level.children.is_empty() {
+            // The children took part of what was reserved.
+            level.blocks.shrink_to_fit();
+            level.block_tris.shrink_to_fit();
+            level.block_boxes.shrink_to_fit();
         }
         level.cells.push(PackedCell {
             block: level.blocks.len() as u32,
