@@ -9,7 +9,7 @@
 use criterion::{Criterion, criterion_group, criterion_main};
 use glam::Vec3;
 use gridtrace::accel::bvh::{BoxTest, Boxes, OctantTest, Ray4, SlabRay, Tri4, intersect_scalar};
-use gridtrace::accel::grid::{GridGeometry, inverse_direction};
+use gridtrace::accel::grid::GridGeometry;
 use gridtrace::geometry::{Aabb, Ray, Triangle};
 use std::hint::black_box;
 
@@ -109,7 +109,7 @@ fn kernels(c: &mut Criterion) {
             let mut steps = 0u64;
             while steps < iters {
                 let ray = black_box(&ray);
-                grid.walk_cells(ray, &inverse_direction(ray), 0.0, f32::INFINITY, |c, t| {
+                grid.walk_cells(ray, &ray.inverse_direction(), 0.0, f32::INFINITY, |c, t| {
                     black_box((c, t));
                     steps += 1;
                     false

@@ -73,19 +73,26 @@ impl Aabb {
     /// Zero direction components are handled without NaN: such an axis either
     /// contains the origin (no constraint) or excludes the ray entirely.
     pub fn clip(&self, ray: &Ray, tmin: f32, tmax: f32) -> Option<(f32, f32)> {
+        self.clip_inverse(ray, &ray.inverse_direction(), tmin, tmax)
+    }
+
+    /// [`Aabb::clip`] with the ray's [`Ray::inverse_direction`] made by the
+    /// caller, who needs it again (the grid walk).
+    #[inline(always)]
+    pub fn clip_inverse(&self, ray: &Ray, inv_dir: &[f32; 3], tmin: f32, tmax: f32) -> Option<(f32, f32)> {
         let mut t0 = tmin;
         let mut t1 = tmax;
+        #[allow(clippy::needless_range_loop)] // ray, box and reciprocal share the axis
         for axis in 0..3 {
             let o = ray.origin[axis];
-            let d = ray.direction[axis];
             let (lo, hi) = (self.min[axis], self.max[axis]);
-            if d == 0.0 {
+            if ray.direction[axis] == 0.0 {
                 if o < lo || o > hi {
                     return None;
                 }
                 continue;
             }
-            let inv = 1.0 / d;
+            let inv = inv_dir[axis];
             let mut ta = (lo - o) * inv;
             let mut tb = (hi - o) * inv;
             if ta > tb {

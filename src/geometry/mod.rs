@@ -14,7 +14,7 @@ mod ray;
 mod shapes;
 
 pub use aabb::Aabb;
-pub use ray::Ray;
+pub use ray::{Ray, reciprocal};
 pub use shapes::{Ellipsoid, Plane, Sphere, Triangle};
 
 pub use glam::{Mat3, Mat4, Vec3};

@@ -19,4 +19,18 @@ impl Ray {
     pub fn at(&self, t: f32) -> Vec3 {
         self.origin + t * self.direction
     }
+
+    /// `1 / d` per axis of the direction, 0 where `d` is (slab tests never
+    /// divide by those axes). Made once per ray, it serves the box clip, the
+    /// grid walk's setup at every level and the BVH's box tests.
+    #[inline(always)]
+    pub fn inverse_direction(&self) -> [f32; 3] {
+        reciprocal(self.direction)
+    }
+}
+
+/// `1 / d` per component, 0 where `d` is (see [`Ray::inverse_direction`]).
+#[inline(always)]
+pub fn reciprocal(d: Vec3) -> [f32; 3] {
+    d.to_array().map(|c| if c == 0.0 { 0.0 } else { 1.0 / c })
 }

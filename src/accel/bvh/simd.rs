@@ -76,7 +76,7 @@ impl SlabRay {
         let d = dir.to_array();
         SlabRay {
             origin: origin.to_array(),
-            inv_dir: d.map(|c| if c == 0.0 { 0.0 } else { 1.0 / c }),
+            inv_dir: crate::geometry::reciprocal(dir),
             parallel: d.map(|c| c == 0.0),
         }
     }

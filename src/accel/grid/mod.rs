@@ -30,7 +30,7 @@ mod walk;
 pub use packed::NestPolicy;
 use packed::{CellRay, Level};
 
-pub use walk::{CellStep, GridGeometry, GridWalk, inverse_direction};
+pub use walk::{CellStep, GridGeometry, GridWalk};
 
 use super::Accelerator;
 use crate::error::{Error, Result};
@@ -356,7 +356,7 @@ impl Grid {
         let mut t_best = best.map_or(tmax, |h| h.t);
         self.in_mailbox(|mut mailbox| {
             self.geometry
-                .walk_cells(ray, &inverse_direction(ray), tmin, t_best, |c, t_exit| {
+                .walk_cells(ray, &ray.inverse_direction(), tmin, t_best, |c, t_exit| {
                     stats.cells_traversed += 1;
                     for &p in self.cell_prims_at(c) {
                         if let Some(mb) = mailbox.as_deref_mut()
@@ -382,7 +382,7 @@ impl Grid {
         self.in_mailbox(|mut mailbox| {
             let mut hit = false;
             self.geometry
-                .walk_cells(ray, &inverse_direction(ray), tmin, tmax, |c, _| {
+                .walk_cells(ray, &ray.inverse_direction(), tmin, tmax, |c, _| {
                     stats.cells_traversed += 1;
                     hit = self.cell_prims_at(c).iter().any(|&p| {
                         let first = mailbox.as_deref_mut().is_none_or(|mb| mb.first_visit(self.dense(p)));

@@ -94,42 +94,6 @@ impl GridGeometry {
     }
 }
 
-/// `1 / d` per axis of the ray's direction, 0 where `d` is (those axes are
-/// never divided by): what the walk's setup multiplies by. The same values
-/// as `SlabRay::new`'s, so one serves both.
-#[inline(always)]
-pub fn inverse_direction(ray: &Ray) -> [f32; 3] {
-    ray.direction.to_array().map(|d| if d == 0.0 { 0.0 } else { 1.0 / d })
-}
-
-/// [`Aabb::clip`] with the ray's reciprocal direction given (0 where the
-/// direction is).
-#[inline(always)]
-fn clip(b: &Aabb, ray: &Ray, inv: &[f32; 3], tmin: f32, tmax: f32) -> Option<(f32, f32)> {
-    let (mut t0, mut t1) = (tmin, tmax);
-    #[allow(clippy::needless_range_loop)] // the ray and the box share the axis index
-    for axis in 0..3 {
-        let (o, lo, hi) = (ray.origin[axis], b.min[axis], b.max[axis]);
-        if ray.direction[axis] == 0.0 {
-            if o < lo || o > hi {
-                return None;
-            }
-            continue;
-        }
-        let mut ta = (lo - o) * inv[axis];
-        let mut tb = (hi - o) * inv[axis];
-        if ta > tb {
-            std::mem::swap(&mut ta, &mut tb);
-        }
-        t0 = max_f(ta, t0);
-        t1 = if tb < t1 { tb } else { t1 };
-        if t0 > t1 {
-            return None;
-        }
-    }
-    Some((t0, t1))
-}
-
 /// `max` as one `maxss`: no NaN reaches the walk (its setup rejects a NaN
 /// or infinite start), so the NaN rules of `f32::max` only cost instructions.
 #[inline(always)]
@@ -177,7 +141,7 @@ fn axis_normal(axis: usize, sign: f32) -> Vec3 {
 
 impl GridWalk {
     pub fn new(g: &GridGeometry, ray: &Ray, tmin: f32, tmax: f32) -> Self {
-        Self::setup::<true>(g, ray, &inverse_direction(ray), tmin, tmax)
+        Self::setup::<true>(g, ray, &ray.inverse_direction(), tmin, tmax)
     }
 
     /// The walk's starting state; the entered-face normal only when
@@ -196,8 +160,8 @@ impl GridWalk {
             done: true,
         };
         // One reciprocal per axis serves the clip, the first crossings and
-        // the steps (the clip is `Aabb::clip`'s, operation for operation).
-        let Some((t0, t1)) = clip(&g.bounds, ray, inv, tmin, tmax) else {
+        // the steps.
+        let Some((t0, t1)) = g.bounds.clip_inverse(ray, inv, tmin, tmax) else {
             return walk;
         };
         if t0.partial_cmp(&t1) == Some(std::cmp::Ordering::Greater) || t0.is_nan() || t0.is_infinite() {
@@ -296,10 +260,10 @@ impl GridGeometry {
     /// few register operations: the cell is tracked by its linear index and
     /// the steps left before each axis leaves the grid, and no normals are
     /// made.
-    #[inline(always)]
     ///
-    /// `inv_dir` is [`inverse_direction`]`(ray)`, made once per ray for
-    /// every level a nested grid walks.
+    /// `inv_dir` is [`Ray::inverse_direction`], made once per ray for every
+    /// level a nested grid walks.
+    #[inline(always)]
     pub fn walk_cells(
         &self,
         ray: &Ray,
@@ -444,7 +408,7 @@ mod tests {
             }
             // The tracer's walk is the same walk.
             let mut fast: Vec<(usize, u32)> = Vec::new();
-            g.walk_cells(&ray, &inverse_direction(&ray), tmin, tmax, |index, t_exit| {
+            g.walk_cells(&ray, &ray.inverse_direction(), tmin, tmax, |index, t_exit| {
                 fast.push((index, t_exit.to_bits()));
                 false
             });
