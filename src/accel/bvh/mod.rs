@@ -669,7 +669,7 @@ impl Bvh {
         tmax: f32,
         stats: &mut RayStats,
     ) -> Option<Hit> {
-        with_box_test!(SlabRay::new(ray.origin, ray.direction), |t| {
+        with_box_test!(SlabRay::new(ray.origin, ray.direction), tmin, |t| {
             // SAFETY: the caller's promise.
             let t = unsafe { Avx2::new(t) };
             self.closest(nodes, world, ray, t, tmin, tmax, stats)
@@ -689,7 +689,7 @@ impl Bvh {
         tmax: f32,
         stats: &mut RayStats,
     ) -> bool {
-        with_box_test!(SlabRay::new(ray.origin, ray.direction), |t| {
+        with_box_test!(SlabRay::new(ray.origin, ray.direction), tmin, |t| {
             // SAFETY: the caller's promise.
             let t = unsafe { Avx2::new(t) };
             self.any(nodes, world, ray, t, tmin, tmax, stats)
@@ -700,7 +700,7 @@ impl Bvh {
 impl Accelerator for Bvh {
     fn intersect(&self, world: &World, ray: &Ray, tmin: f32, tmax: f32, stats: &mut RayStats) -> Option<Hit> {
         match &self.nodes {
-            Nodes::Four(nodes) => with_box_test!(SlabRay::new(ray.origin, ray.direction), |t| self
+            Nodes::Four(nodes) => with_box_test!(SlabRay::new(ray.origin, ray.direction), tmin, |t| self
                 .closest(nodes, world, ray, t, tmin, tmax, stats)),
             // SAFETY: 8-wide nodes are only built where the CPU has AVX2.
             #[cfg(target_arch = "x86_64")]
@@ -710,7 +710,7 @@ impl Accelerator for Bvh {
 
     fn occluded(&self, world: &World, ray: &Ray, tmin: f32, tmax: f32, stats: &mut RayStats) -> bool {
         match &self.nodes {
-            Nodes::Four(nodes) => with_box_test!(SlabRay::new(ray.origin, ray.direction), |t| self
+            Nodes::Four(nodes) => with_box_test!(SlabRay::new(ray.origin, ray.direction), tmin, |t| self
                 .any(nodes, world, ray, t, tmin, tmax, stats)),
             // SAFETY: 8-wide nodes are only built where the CPU has AVX2.
             #[cfg(target_arch = "x86_64")]

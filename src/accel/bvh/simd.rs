@@ -3,24 +3,36 @@
 //! time), with plain scalar references for both and for other targets.
 //!
 //! Two forms:
-//! - the *octant* test for rays with no zero direction component (nearly
-//!   all): per axis the ray enters through the near face, fixed per ray by
-//!   the sign of the direction. The octant is a const parameter, so each of
-//!   the eight gets its own traversal loop with the face rows as constants:
-//!   a box costs one subtract and one multiply per face and no min/max pairs;
-//! - the *general* test, which also handles axis-parallel rays: such an axis
-//!   is tested as "is the origin inside the slab, faces included", never
-//!   through `0 * inf`.
+//! - the *octant* test for rays with no zero direction component whose
+//!   interval does not start behind the origin (nearly all): per axis the
+//!   ray enters through the near face, fixed per ray by the sign of the
+//!   direction. The octant is a const parameter, so each of the eight gets
+//!   its own traversal loop with the face rows as constants: a box costs one
+//!   subtract and one multiply per face and no min/max pairs. The far faces
+//!   are scaled by a reciprocal made larger by the rounding margin
+//!   ([`SlabRay::inv_far`]), so the widening costs nothing per box; that
+//!   widens only exits in front of the origin, which is all a ray with
+//!   `tmin >= 0` can meet. The entry and exit are combined as two-level
+//!   trees (`max(max(x, y), max(z, tmin))`): the node test is the critical
+//!   path of a traversal, each level of the chain a few cycles per node;
+//! - the *general* test, for every other ray (a zero direction component,
+//!   or `tmin < 0` as orthographic eye rays have): a parallel axis is tested
+//!   as "is the origin inside the slab, faces included", never through
+//!   `0 * inf`, and the exit is widened by its own magnitude, which is right
+//!   for either sign.
 //!
-//! Every path computes the same `(face - origin) * inv_dir` values and
+//! Both forms compute the same entry distances (`(face - origin) * inv_dir`;
+//! they can differ only where a subnormal direction component makes an
+//! infinite reciprocal and a face through the origin gives NaN). Within a
+//! form, every path (SSE, AVX, scalar)
 //! combines them with the same operations in the same order
 //! (`min(a, b) = if a < b { a } else { b }`, as `minps` computes it), so all
-//! return bit-identical results; a property test holds them to it.
+//! return bit-identical results; the octant form accepts every box the
+//! general form accepts. A property test holds them to both.
 //!
 //! Unused lanes hold the inverted box (+inf minima, -inf maxima), which
 //! every form rejects: the octant form gets an entry of +inf and an exit of
-//! -inf; the general form is only used with a parallel axis, whose inside
-//! test fails.
+//! -inf; the general form checks that the box is not inverted.
 
 use glam::Vec3;
 
@@ -67,6 +79,10 @@ impl<const W: usize> Default for Boxes<W> {
 pub struct SlabRay {
     pub origin: [f32; 3],
     pub inv_dir: [f32; 3],
+    /// `inv_dir` made larger in magnitude by [`FAR_SCALE`]: an exit distance
+    /// in front of the origin computed with it is at least the exit the
+    /// general test widens by [`FAR_SLACK`].
+    pub inv_far: [f32; 3],
     pub parallel: [bool; 3],
 }
 
@@ -74,11 +90,24 @@ impl SlabRay {
     #[inline(always)]
     pub fn new(origin: Vec3, dir: Vec3) -> Self {
         let d = dir.to_array();
+        let inv_dir = crate::geometry::reciprocal(dir);
         SlabRay {
             origin: origin.to_array(),
-            inv_dir: crate::geometry::reciprocal(dir),
+            inv_dir,
+            inv_far: inv_dir.map(|c| c * FAR_SCALE),
             parallel: d.map(|c| c == 0.0),
         }
+    }
+
+    /// True when the octant test applies to this ray over an interval
+    /// starting at `tmin`: no zero direction component, and no part of the
+    /// interval behind the origin (where the octant test's widening of the
+    /// exit would narrow it instead). `tmin` within the smallest normal
+    /// float of zero counts as zero: the bench starts its intervals one
+    /// subnormal below Embree's `tnear = 0`.
+    #[inline(always)]
+    pub fn takes_octant_test(&self, tmin: f32) -> bool {
+        self.is_oblique() && tmin > -f32::MIN_POSITIVE
     }
 
     /// True when the octant test applies.
@@ -109,6 +138,12 @@ const fn face_row(signs: u8, axis: usize, far: bool) -> usize {
 /// negative distances.
 pub const FAR_SLACK: f32 = 2.0 * (3.0 * f32::EPSILON * 0.5) / (1.0 - 3.0 * f32::EPSILON * 0.5);
 
+/// The octant test's far-face scale: twice [`FAR_SLACK`] past one, which
+/// covers the slack and the three extra roundings (of the scaled
+/// reciprocal, and of the product against the general test's sum), so the
+/// octant form accepts every box the general form does.
+pub const FAR_SCALE: f32 = 1.0 + 2.0 * FAR_SLACK;
+
 #[inline(always)]
 fn min_ps(a: f32, b: f32) -> f32 {
     if a < b { a } else { b }
@@ -136,7 +171,10 @@ fn finish_scalar<const W: usize>(near: [f32; W], far: [f32; W], inside: u32) -> 
 pub fn intersect_scalar<const W: usize>(b: &Boxes<W>, r: &SlabRay, tmin: f32, tmax: f32) -> ([f32; W], u32) {
     let mut near = [tmin; W];
     let mut far = [tmax; W];
-    let mut inside = (1u32 << W) - 1;
+    // Filler lanes (inverted boxes) out, whatever the ray.
+    let mut inside = (0..W)
+        .filter(|&l| b.planes[0][l] <= b.planes[3][l])
+        .fold(0, |m, l| m | 1 << l);
     for axis in 0..3 {
         let o = r.origin[axis];
         let (lo, hi) = (&b.planes[axis], &b.planes[3 + axis]);
@@ -162,20 +200,28 @@ pub fn intersect_scalar<const W: usize>(b: &Boxes<W>, r: &SlabRay, tmin: f32, tm
 #[inline]
 pub fn intersect_octant_scalar<const W: usize>(b: &Boxes<W>, r: &SlabRay, tmin: f32, tmax: f32) -> ([f32; W], u32) {
     let signs = r.octant();
+    let tmax = widen_far(tmax);
     let mut near = [tmin; W];
-    let mut far = [tmax; W];
-    for axis in 0..3 {
-        let o = r.origin[axis];
-        let (np, fp) = (
-            &b.planes[face_row(signs, axis, false)],
-            &b.planes[face_row(signs, axis, true)],
-        );
-        for lane in 0..W {
-            near[lane] = max_ps(near[lane], (np[lane] - o) * r.inv_dir[axis]);
-            far[lane] = min_ps(far[lane], (fp[lane] - o) * r.inv_dir[axis]);
+    let mut mask = 0;
+    for (lane, entry) in near.iter_mut().enumerate() {
+        let t = |axis: usize, far: bool| {
+            let plane = b.planes[face_row(signs, axis, far)][lane];
+            let inv = if far { r.inv_far[axis] } else { r.inv_dir[axis] };
+            (plane - r.origin[axis]) * inv
+        };
+        *entry = max_ps(max_ps(t(0, false), t(1, false)), max_ps(t(2, false), tmin));
+        let far = min_ps(min_ps(t(0, true), t(1, true)), min_ps(t(2, true), tmax));
+        if *entry <= far {
+            mask |= 1 << lane;
         }
     }
-    finish_scalar(near, far, (1u32 << W) - 1)
+    (near, mask)
+}
+
+/// `t` widened by [`FAR_SLACK`] of its magnitude: the general test's exit.
+#[inline(always)]
+fn widen_far(t: f32) -> f32 {
+    t + t.abs() * FAR_SLACK
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -199,12 +245,14 @@ mod sse {
 
     /// # Safety
     /// SSE (the x86-64 baseline). Meaningful only for an oblique ray of
-    /// octant `S`.
+    /// octant `S` (see [`super::SlabRay::takes_octant_test`]); `tmax`
+    /// already widened.
     #[inline(always)]
     pub unsafe fn octant<const S: u8>(
         b: &Boxes<4>,
         o: &[f32; 3],
         inv: &[f32; 3],
+        inv_far: &[f32; 3],
         tmin: f32,
         tmax: f32,
     ) -> ([f32; 4], u32) {
@@ -212,21 +260,22 @@ mod sse {
         unsafe {
             let ld = |row: usize| _mm_load_ps(b.planes[row].as_ptr());
             let t = |a: usize, far: bool| {
-                _mm_mul_ps(
-                    _mm_sub_ps(ld(face_row(S, a, far)), _mm_set1_ps(o[a])),
-                    _mm_set1_ps(inv[a]),
-                )
+                let inv = if far { inv_far[a] } else { inv[a] };
+                _mm_mul_ps(_mm_sub_ps(ld(face_row(S, a, far)), _mm_set1_ps(o[a])), _mm_set1_ps(inv))
             };
-            // Same order as the scalar loop: start, then x, y, z.
+            // The scalar reference's trees.
             let near = _mm_max_ps(
-                _mm_max_ps(_mm_max_ps(_mm_set1_ps(tmin), t(0, false)), t(1, false)),
-                t(2, false),
+                _mm_max_ps(t(0, false), t(1, false)),
+                _mm_max_ps(t(2, false), _mm_set1_ps(tmin)),
             );
             let far = _mm_min_ps(
-                _mm_min_ps(_mm_min_ps(_mm_set1_ps(tmax), t(0, true)), t(1, true)),
-                t(2, true),
+                _mm_min_ps(t(0, true), t(1, true)),
+                _mm_min_ps(t(2, true), _mm_set1_ps(tmax)),
             );
-            finish(near, far, _mm_castsi128_ps(_mm_set1_epi32(-1)))
+            let mask = _mm_movemask_ps(_mm_cmple_ps(near, far)) as u32;
+            let mut out = [0f32; 4];
+            _mm_storeu_ps(out.as_mut_ptr(), near);
+            (out, mask)
         }
     }
 
@@ -245,7 +294,7 @@ mod sse {
         unsafe {
             let mut near = _mm_set1_ps(tmin);
             let mut far = _mm_set1_ps(tmax);
-            let mut inside = _mm_castsi128_ps(_mm_set1_epi32(-1));
+            let mut inside = _mm_cmple_ps(_mm_load_ps(b.planes[0].as_ptr()), _mm_load_ps(b.planes[3].as_ptr()));
             for a in 0..3 {
                 let lo = _mm_load_ps(b.planes[a].as_ptr());
                 let hi = _mm_load_ps(b.planes[3 + a].as_ptr());
@@ -288,12 +337,14 @@ mod avx {
 
     /// # Safety
     /// The CPU must have AVX. Meaningful only for an oblique ray of octant
-    /// `S`.
+    /// `S` (see [`super::SlabRay::takes_octant_test`]); `tmax` already
+    /// widened.
     #[inline(always)]
     pub unsafe fn octant<const S: u8>(
         b: &Boxes<8>,
         o: &[f32; 3],
         inv: &[f32; 3],
+        inv_far: &[f32; 3],
         tmin: f32,
         tmax: f32,
     ) -> ([f32; 8], u32) {
@@ -301,20 +352,24 @@ mod avx {
         unsafe {
             let ld = |row: usize| _mm256_load_ps(b.planes[row].as_ptr());
             let t = |a: usize, far: bool| {
+                let inv = if far { inv_far[a] } else { inv[a] };
                 _mm256_mul_ps(
                     _mm256_sub_ps(ld(face_row(S, a, far)), _mm256_set1_ps(o[a])),
-                    _mm256_set1_ps(inv[a]),
+                    _mm256_set1_ps(inv),
                 )
             };
             let near = _mm256_max_ps(
-                _mm256_max_ps(_mm256_max_ps(_mm256_set1_ps(tmin), t(0, false)), t(1, false)),
-                t(2, false),
+                _mm256_max_ps(t(0, false), t(1, false)),
+                _mm256_max_ps(t(2, false), _mm256_set1_ps(tmin)),
             );
             let far = _mm256_min_ps(
-                _mm256_min_ps(_mm256_min_ps(_mm256_set1_ps(tmax), t(0, true)), t(1, true)),
-                t(2, true),
+                _mm256_min_ps(t(0, true), t(1, true)),
+                _mm256_min_ps(t(2, true), _mm256_set1_ps(tmax)),
             );
-            finish(near, far, _mm256_castsi256_ps(_mm256_set1_epi32(-1)))
+            let mask = _mm256_movemask_ps(_mm256_cmp_ps::<_CMP_LE_OQ>(near, far)) as u32;
+            let mut out = [0f32; 8];
+            _mm256_storeu_ps(out.as_mut_ptr(), near);
+            (out, mask)
         }
     }
 
@@ -333,7 +388,10 @@ mod avx {
         unsafe {
             let mut near = _mm256_set1_ps(tmin);
             let mut far = _mm256_set1_ps(tmax);
-            let mut inside = _mm256_castsi256_ps(_mm256_set1_epi32(-1));
+            let mut inside = _mm256_cmp_ps::<_CMP_LE_OQ>(
+                _mm256_load_ps(b.planes[0].as_ptr()),
+                _mm256_load_ps(b.planes[3].as_ptr()),
+            );
             for a in 0..3 {
                 let lo = _mm256_load_ps(b.planes[a].as_ptr());
                 let hi = _mm256_load_ps(b.planes[3 + a].as_ptr());
@@ -369,10 +427,12 @@ pub trait BoxTest<const W: usize>: Copy {
 pub struct OctantTest<const SIGNS: u8> {
     origin: [f32; 3],
     inv_dir: [f32; 3],
+    inv_far: [f32; 3],
 }
 
 impl<const SIGNS: u8> OctantTest<SIGNS> {
-    /// `r` must be oblique with octant `SIGNS`.
+    /// `r` must be oblique with octant `SIGNS`, and the test is only used
+    /// with a `tmin` for which [`SlabRay::takes_octant_test`] holds.
     #[inline(always)]
     pub fn new(r: &SlabRay) -> Self {
         // A wrong octant gives wrong answers, never unsafety.
@@ -380,6 +440,7 @@ impl<const SIGNS: u8> OctantTest<SIGNS> {
         OctantTest {
             origin: r.origin,
             inv_dir: r.inv_dir,
+            inv_far: r.inv_far,
         }
     }
 }
@@ -390,13 +451,14 @@ impl<const SIGNS: u8> BoxTest<4> for OctantTest<SIGNS> {
         #[cfg(target_arch = "x86_64")]
         {
             // SAFETY: SSE baseline.
-            unsafe { sse::octant::<SIGNS>(b, &self.origin, &self.inv_dir, tmin, tmax) }
+            unsafe { sse::octant::<SIGNS>(b, &self.origin, &self.inv_dir, &self.inv_far, tmin, widen_far(tmax)) }
         }
         #[cfg(not(target_arch = "x86_64"))]
         {
             let r = SlabRay {
                 origin: self.origin,
                 inv_dir: self.inv_dir,
+                inv_far: self.inv_far,
                 parallel: [false; 3],
             };
             intersect_octant_scalar(b, &r, tmin, tmax)
@@ -454,7 +516,10 @@ impl<const SIGNS: u8> BoxTest<8> for Avx2<OctantTest<SIGNS>> {
     #[inline(always)]
     fn test(&self, b: &Boxes<8>, tmin: f32, tmax: f32) -> ([f32; 8], u32) {
         // SAFETY: `Avx2::new`'s promise.
-        unsafe { avx::octant::<SIGNS>(b, &self.0.origin, &self.0.inv_dir, tmin, tmax) }
+        unsafe {
+            let t = &self.0;
+            avx::octant::<SIGNS>(b, &t.origin, &t.inv_dir, &t.inv_far, tmin, widen_far(tmax))
+        }
     }
 }
 
@@ -468,14 +533,15 @@ impl BoxTest<8> for Avx2<GeneralTest> {
     }
 }
 
-/// Runs `$body` with `$t` bound to the box test that fits the slab ray:
-/// one of the eight fixed-octant tests for oblique rays, the general test
-/// otherwise. Each binding compiles its own copy of `$body`.
+/// Runs `$body` with `$t` bound to the box test that fits the slab ray and
+/// an interval starting at `$tmin`: one of the eight fixed-octant tests
+/// where [`SlabRay::takes_octant_test`], the general test otherwise. Each
+/// binding compiles its own copy of `$body`.
 macro_rules! with_box_test {
-    ($slab:expr, |$t:ident| $body:expr) => {{
+    ($slab:expr, $tmin:expr, |$t:ident| $body:expr) => {{
         use $crate::accel::bvh::{GeneralTest, OctantTest};
         let slab = $slab;
-        if slab.is_oblique() {
+        if slab.takes_octant_test($tmin) {
             match slab.octant() {
                 0 => {
                     let $t = OctantTest::<0>::new(&slab);
@@ -566,11 +632,11 @@ mod tests {
             .fold(0, |m, l| m | 1 << l)
     }
 
-    /// The forms the traversal uses for this ray (general for rays with a
-    /// parallel axis, octant otherwise), SIMD and scalar, agree on every
-    /// lane; the general form also agrees with the octant form on every
-    /// used lane of an oblique ray (on filler lanes only the form the
-    /// traversal runs need reject).
+    /// The forms the traversal uses for this ray and interval, SIMD and
+    /// scalar, agree bit for bit on every lane. The general form rejects
+    /// filler lanes for every ray. Where the octant form applies, it
+    /// rejects filler lanes too and accepts every box the general form
+    /// accepts, with the same entry distance.
     fn forms_agree<const W: usize>(
         b: &Boxes<W>,
         r: &SlabRay,
@@ -579,16 +645,20 @@ mod tests {
         tmax: f32,
     ) -> Result<(), TestCaseError> {
         let general = intersect_scalar(b, r, tmin, tmax);
-        if r.is_oblique() {
+        prop_assert_eq!(general.1 & !used(b), 0, "filler lane hit by the general form");
+        if r.takes_octant_test(tmin) {
             let octant = intersect_octant_scalar(b, r, tmin, tmax);
-            prop_assert_eq!(octant.1 & !used(b), 0, "filler lane hit");
-            let u = used(b);
-            same((general.0, general.1 & u), (octant.0, octant.1 & u))?;
+            prop_assert_eq!(octant.1 & !used(b), 0, "filler lane hit by the octant form");
+            prop_assert_eq!(
+                general.1 & !octant.1,
+                0,
+                "the octant form misses a box the general form meets"
+            );
+            same(general, (octant.0, general.1))?;
             for &f in simd {
                 same(octant, f)?;
             }
         } else {
-            prop_assert_eq!(general.1 & !used(b), 0, "filler lane hit");
             for &f in simd {
                 same(general, f)?;
             }
@@ -601,43 +671,37 @@ mod tests {
         let mut forms4 = Vec::new();
         #[allow(unused_mut)]
         let mut forms8: Vec<([f32; 8], u32)> = Vec::new();
-        with_box_test!(*r, |t| forms4.push(t.test(b4, tmin, tmax)));
+        with_box_test!(*r, tmin, |t| forms4.push(t.test(b4, tmin, tmax)));
+        forms_agree(b4, r, &forms4, tmin, tmax)?;
+        same(
+            intersect_scalar(b4, r, tmin, tmax),
+            GeneralTest::new(r).test(b4, tmin, tmax),
+        )?;
         #[cfg(target_arch = "x86_64")]
         if std::arch::is_x86_feature_detected!("avx2") {
             // SAFETY: AVX2 detected.
-            with_box_test!(*r, |t| forms8.push(unsafe { Avx2::new(t) }.test(b8, tmin, tmax)));
-            forms8.push(unsafe { Avx2::new(GeneralTest::new(r)) }.test(b8, tmin, tmax));
+            with_box_test!(*r, tmin, |t| forms8.push(unsafe { Avx2::new(t) }.test(b8, tmin, tmax)));
+            let general8 = unsafe { Avx2::new(GeneralTest::new(r)) }.test(b8, tmin, tmax);
+            same(intersect_scalar(b8, r, tmin, tmax), general8)?;
         }
-        let u4 = used(b4);
-        let general4 = GeneralTest::new(r).test(b4, tmin, tmax);
-        forms_agree(b4, r, &forms4, tmin, tmax)?;
-        let reference = intersect_scalar(b4, r, tmin, tmax);
-        same((reference.0, reference.1 & u4), (general4.0, general4.1 & u4))?;
-        let (general8, rest8) = match forms8.split_last() {
-            Some((g, rest)) => (Some(*g), rest),
-            None => (None, &forms8[..]),
-        };
-        forms_agree(b8, r, rest8, tmin, tmax)?;
-        if let Some(g) = general8 {
-            let u8_ = used(b8);
-            let reference = intersect_scalar(b8, r, tmin, tmax);
-            same((reference.0, reference.1 & u8_), (g.0, g.1 & u8_))?;
-        }
+        forms_agree(b8, r, &forms8, tmin, tmax)?;
         Ok(())
     }
 
     proptest! {
         #![proptest_config(ProptestConfig { cases: 5000, ..ProptestConfig::default() })]
 
-        /// Every path (general and octant, SIMD and scalar, 4 and 8 wide)
-        /// gives the same hits and entry distances, unused lanes included.
+        /// Within each form (general, octant) every path (SIMD and scalar,
+        /// 4 and 8 wide) gives the same hits and entry distances, unused
+        /// lanes included, and the octant form accepts all the general
+        /// form does.
         #[test]
         fn simd_and_scalar_agree(
             b4 in boxes::<4>(),
             b8 in boxes::<8>(),
             o in (-4.0f32..4.0, -4.0f32..4.0, -4.0f32..4.0),
             d in (-1i32..=1, -1i32..=1, -1i32..=1, -1.0f32..1.0),
-            tmin in prop_oneof![Just(0.0f32), Just(f32::NEG_INFINITY)],
+            tmin in prop_oneof![Just(0.0f32), Just(f32::NEG_INFINITY), Just(-f32::from_bits(1)), 0.0f32..3.0],
             tmax in prop_oneof![Just(f32::INFINITY), 0.0f32..10.0],
         ) {
             // Exact zeros and lattice values exercise the face cases.
@@ -645,6 +709,63 @@ mod tests {
             prop_assume!(dir != Vec3::ZERO);
             let r = SlabRay::new(Vec3::new(o.0, o.1, o.2), dir);
             all_forms_agree(&b4, &b8, &r, tmin, tmax)?;
+        }
+    }
+
+    /// Dyadic coordinates, so `target - origin` is exact and the ray
+    /// really passes through `target` at `t = 1`.
+    fn dyadic(range: i32, denominator: f32) -> impl Strategy<Value = f32> {
+        (-range..=range).prop_map(move |k| k as f32 / denominator)
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig { cases: 5000, ..ProptestConfig::default() })]
+
+        /// A ray through a point of a box's edge meets the box, however the
+        /// rounding of the slab distances falls: every form accepts it, over
+        /// `[0, inf]` and over `[0, 1]` (the point is at `t = 1`). This is
+        /// what the far widening is for.
+        #[test]
+        fn ray_through_a_box_edge_is_never_culled(
+            lo in (dyadic(64, 16.0), dyadic(64, 16.0), dyadic(64, 16.0)),
+            size in (1i32..64, 1i32..64, 1i32..64),
+            edge in (0usize..3, any::<bool>(), any::<bool>(), 0i32..=64),
+            o in (dyadic(4096, 64.0), dyadic(4096, 64.0), dyadic(4096, 64.0)),
+        ) {
+            let lo = Vec3::new(lo.0, lo.1, lo.2);
+            let hi = lo + Vec3::new(size.0 as f32, size.1 as f32, size.2 as f32) / 16.0;
+            // The free axis runs along the edge; the other two sit on a face.
+            let (free, side_a, side_b, along) = edge;
+            let mut target = Vec3::ZERO;
+            let (a, b) = ((free + 1) % 3, (free + 2) % 3);
+            target[free] = lo[free] + (hi[free] - lo[free]) * along as f32 / 64.0;
+            target[a] = if side_a { hi[a] } else { lo[a] };
+            target[b] = if side_b { hi[b] } else { lo[b] };
+            let origin = Vec3::new(o.0, o.1, o.2);
+            let dir = target - origin;
+            prop_assume!(dir.abs().min_element() > 0.0);
+            let r = SlabRay::new(origin, dir);
+            let mut b4 = Boxes4::EMPTY;
+            b4.set(0, lo, hi);
+            let mut b8 = Boxes8::EMPTY;
+            b8.set(0, lo, hi);
+            for tmax in [f32::INFINITY, 1.0] {
+                let mut masks = vec![
+                    intersect_scalar(&b4, &r, 0.0, tmax).1,
+                    intersect_octant_scalar(&b4, &r, 0.0, tmax).1,
+                    GeneralTest::new(&r).test(&b4, 0.0, tmax).1,
+                ];
+                with_box_test!(r, 0.0, |t| masks.push(t.test(&b4, 0.0, tmax).1));
+                #[cfg(target_arch = "x86_64")]
+                if std::arch::is_x86_feature_detected!("avx2") {
+                    // SAFETY: AVX2 detected.
+                    with_box_test!(r, 0.0, |t| masks.push(unsafe { Avx2::new(t) }.test(&b8, 0.0, tmax).1));
+                    masks.push(unsafe { Avx2::new(GeneralTest::new(&r)) }.test(&b8, 0.0, tmax).1);
+                }
+                for (form, m) in masks.iter().enumerate() {
+                    prop_assert_eq!(m & 1, 1, "form {} culls the box (tmax {})", form, tmax);
+                }
+            }
         }
     }
 
@@ -658,9 +779,13 @@ mod tests {
         assert_eq!(intersect_scalar(&b, &r, 0.0, f32::INFINITY).1, 0b0111);
         assert_eq!(GeneralTest::new(&r).test(&b, 0.0, f32::INFINITY).1, 0b0111);
         let oblique = SlabRay::new(Vec3::new(-1.0, -1.0, -1.0), Vec3::new(1.0, 1.1, 1.2));
-        with_box_test!(oblique, |t| assert_eq!(
-            t.test(&b, f32::NEG_INFINITY, f32::INFINITY).1,
+        with_box_test!(oblique, 0.0, |t| assert_eq!(t.test(&b, 0.0, f32::INFINITY).1, 0b0111));
+        // An orthographic eye ray (tmin = -inf) takes the general form, which
+        // rejects the filler lane of an oblique ray too.
+        assert!(!oblique.takes_octant_test(f32::NEG_INFINITY));
+        assert_eq!(
+            GeneralTest::new(&oblique).test(&b, f32::NEG_INFINITY, f32::INFINITY).1,
             0b0111
-        ));
+        );
     }
 }

@@ -326,7 +326,7 @@ impl Grid {
         let mut counts = [0u64; 2];
         self.level.closest(
             world,
-            &CellRay::new(ray),
+            &CellRay::new(ray, tmin),
             tmin,
             &mut t_best,
             &mut best,
@@ -345,7 +345,7 @@ impl Grid {
         let mut counts = [0u64; 2];
         let hit = self
             .level
-            .any(world, &CellRay::new(ray), tmin, tmax, &mut counts, stats);
+            .any(world, &CellRay::new(ray, tmin), tmin, tmax, &mut counts, stats);
         stats.cells_traversed += counts[0];
         stats.intersections += counts[1];
         hit

@@ -37,8 +37,9 @@ const BOXED_BLOCKS: usize = 3;
 pub struct CellRay<'a> {
     pub ray: &'a Ray,
     slab: SlabRay,
-    /// Which box test fits the ray: its octant (see [`SlabRay::octant`]),
-    /// or [`GENERAL_FORM`] for a ray with a zero direction component.
+    /// Which box test fits the ray and its interval: its octant (see
+    /// [`SlabRay::octant`]), or [`GENERAL_FORM`] where the octant test does
+    /// not apply ([`SlabRay::takes_octant_test`]).
     form: u8,
     ray4: Ray4,
     /// How far past a distance a box test must look (the BVH's margin).
@@ -50,12 +51,16 @@ const GENERAL_FORM: u8 = 8;
 
 impl<'a> CellRay<'a> {
     #[inline(always)]
-    pub fn new(ray: &'a Ray) -> Self {
+    pub fn new(ray: &'a Ray, tmin: f32) -> Self {
         let slab = SlabRay::new(ray.origin, ray.direction);
         CellRay {
             ray,
             slab,
-            form: if slab.is_oblique() { slab.octant() } else { GENERAL_FORM },
+            form: if slab.takes_octant_test(tmin) {
+                slab.octant()
+            } else {
+                GENERAL_FORM
+            },
             ray4: Ray4::new(ray),
             slack: origin_slack(ray),
         }
