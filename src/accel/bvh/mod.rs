@@ -44,12 +44,18 @@ const GENERIC_BIT: u32 = 1 << 30;
 
 /// A node of `W` children: 128 bytes (two cache lines) for 4, 256 for 8.
 /// Unused lanes hold the inverted box, which no ray hits.
+///
+/// The child words come first, in the cache line of the first box row, so
+/// the line they need is already on its way when the box test tells which
+/// child to read: behind the boxes they had a line of their own, fetched
+/// only after the test, one more cache miss on each step down a large tree
+/// (terrain bounce rays 14% slower).
 #[derive(Clone, Copy, Debug)]
 #[repr(C, align(64))]
 struct Node<const W: usize> {
-    boxes: Boxes<W>,
     /// Inner lanes: index of the child node. Leaf lanes: [`leaf_entry`].
     child: [u32; W],
+    boxes: Boxes<W>,
 }
 
 impl<const W: usize> Default for Node<W> {
