@@ -201,6 +201,24 @@ impl<T: Copy> Stack<T> {
     }
 }
 
+impl Stack<(u32, f32)> {
+    /// Pushes `v` into the entries from `run` up, which are sorted far to
+    /// near (by distance), keeping them so: an insertion step, so the
+    /// nearest child pops first. It moves only entries strictly nearer
+    /// than `v`, so on equal distances the later push ends on top.
+    #[inline(always)]
+    fn sort_in(&mut self, run: usize, v: (u32, f32)) {
+        let mut j = self.len;
+        self.push(v);
+        // SAFETY: slots below `len` were written by `push`.
+        while j > run && unsafe { self.items[j - 1].assume_init() }.1 < v.1 {
+            self.items[j] = self.items[j - 1];
+            j -= 1;
+        }
+        self.items[j] = std::mem::MaybeUninit::new(v);
+    }
+}
+
 struct Item {
     bounds: Aabb,
     centroid: Vec3,
@@ -564,26 +582,35 @@ impl Bvh {
                         cur = node.child[first];
                         continue 'walk;
                     }
-                    // Two or more: sort by entry distance, far first, push
-                    // all but the nearest and go on with that one.
-                    let mut order = [(0u32, 0f32); W];
-                    order[0] = (node.child[first], dist[first]);
-                    let mut k = 1;
+                    let second = mask.trailing_zeros() as usize;
+                    mask &= mask - 1;
+                    let a = (node.child[first], dist[first]);
+                    let b = (node.child[second], dist[second]);
+                    if mask == 0 {
+                        // Two, the commonest case after one: push the far
+                        // one (on a tie, the lower lane) and go on with the
+                        // near one, no sort.
+                        let (near, far) = if a.1 < b.1 { (a, b) } else { (b, a) };
+                        stack.push(far);
+                        cur = near.0;
+                        continue 'walk;
+                    }
+                    // Three or more: push them all, sort the pushed run so
+                    // the nearest is on top (equal distances keep lane
+                    // order, the later lane on top), and go on with it.
+                    let run = stack.len;
+                    stack.push(a);
+                    stack.sort_in(run, b);
                     while mask != 0 {
                         let lane = mask.trailing_zeros() as usize;
                         mask &= mask - 1;
-                        let mut j = k;
-                        while j > 0 && order[j - 1].1 < dist[lane] {
-                            order[j] = order[j - 1];
-                            j -= 1;
-                        }
-                        order[j] = (node.child[lane], dist[lane]);
-                        k += 1;
+                        stack.sort_in(run, (node.child[lane], dist[lane]));
                     }
-                    for &o in &order[..k - 1] {
-                        stack.push(o);
-                    }
-                    cur = order[k - 1].0;
+                    debug_assert!(stack.len - run >= 3);
+                    let Some((entry, _)) = stack.pop() else {
+                        unreachable!("three entries were pushed")
+                    };
+                    cur = entry;
                     continue 'walk;
                 }
             } else {
