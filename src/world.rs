@@ -102,8 +102,7 @@ impl World {
             Shape::Ellipsoid => self.ellipsoids[p.index()].bounds,
             Shape::Plane => return Aabb::EMPTY,
         };
-        let pad = b.min.abs().max(b.max.abs()) * (4.0 * f32::EPSILON);
-        b.padded(pad)
+        b.padded_for_rounding()
     }
 
     /// Box of everything bounded: the course's "scene bounds" (planes are

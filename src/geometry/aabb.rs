@@ -67,6 +67,13 @@ impl Aabb {
         }
     }
 
+    /// The box grown by a few ulps of its largest coordinates, so that every
+    /// point a primitive's intersection test can return (computed with
+    /// rounding) lies inside it.
+    pub fn padded_for_rounding(&self) -> Self {
+        self.padded(self.min.abs().max(self.max.abs()) * (4.0 * f32::EPSILON))
+    }
+
     /// The parameter interval `[t_enter, t_exit]` over which the ray is inside
     /// the box, clipped to `[tmin, tmax]`, or `None` if it is empty.
     ///

@@ -165,8 +165,7 @@ fn child_bounds(world: &World, list: &[PrimRef], cell: &Aabb, parent_slack: Vec3
 
 /// The box of the first `lanes` triangles of a block, from the block's own
 /// vertex and edges (already at hand; the world's per-triangle boxes were a
-/// tenth of the grid build), padded as `World::bounds_of` pads: the points
-/// the block's test can hit lie inside.
+/// tenth of the grid build), padded as `World::bounds_of` pads them.
 fn block_bounds(block: &Tri4, lanes: usize) -> Aabb {
     let mut b = Aabb::EMPTY;
     for lane in 0..lanes {
@@ -176,7 +175,7 @@ fn block_bounds(block: &Tri4, lanes: usize) -> Aabb {
         let (v1, v2) = (v0 + e1, v0 + e2);
         b = b.union(Aabb::new(v0.min(v1).min(v2), v0.max(v1).max(v2)));
     }
-    b.padded(b.min.abs().max(b.max.abs()) * (4.0 * f32::EPSILON))
+    b.padded_for_rounding()
 }
 
 /// Whether a primitive's box covers at least half the cell along two axes.
