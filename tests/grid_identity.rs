@@ -144,14 +144,50 @@ const EAGER_NESTING: NestPolicy = NestPolicy {
     max_depth: 2,
     threshold: 2,
     cells_per_prim: 2.0,
+    large_prims: 3,
 };
+
+/// The twelve triangles of a closed box room `[-s, s]^3`, to put random
+/// scenes in (the stadium's case: walls that span the scene).
+fn room(s: f32) -> Vec<Prim> {
+    let c = |i: usize| {
+        Vec3::new(
+            if i & 4 != 0 { s } else { -s },
+            if i & 2 != 0 { s } else { -s },
+            if i & 1 != 0 { s } else { -s },
+        )
+    };
+    let faces = [
+        [0, 1, 3, 2],
+        [4, 6, 7, 5],
+        [0, 4, 5, 1],
+        [2, 3, 7, 6],
+        [0, 2, 6, 4],
+        [1, 5, 7, 3],
+    ];
+    faces
+        .iter()
+        .flat_map(|f| {
+            [
+                Prim::Triangle(c(f[0]), c(f[1]), c(f[2])),
+                Prim::Triangle(c(f[0]), c(f[2]), c(f[3])),
+            ]
+        })
+        .collect()
+}
 
 fn check_scene(prims: &[Prim], cells: [u32; 3], rays: &[(Ray, f32)]) -> Result<(), TestCaseError> {
     let world = build_world(prims);
-    let grids: [Box<dyn Accelerator>; 6] = [
+    let grids: [Box<dyn Accelerator>; 8] = [
         Box::new(Grid::build(&world, cells).unwrap()),
         Box::new(Grid::build(&world, cells).unwrap().with_mailbox()),
-        Box::new(Grid::build_nested(&world, cells, &EAGER_NESTING).unwrap()),
+        Box::new(Grid::build_nested(&world, GridSpec::Cells(cells), &EAGER_NESTING).unwrap()),
+        Box::new(
+            Grid::build_nested(&world, GridSpec::Cells(cells), &EAGER_NESTING)
+                .unwrap()
+                .with_mailbox(),
+        ),
+        Box::new(Grid::build_nested(&world, GridSpec::Auto, &NestPolicy::DEFAULT).unwrap()),
         Box::new(Grid::build(&world, auto_resolution(&world)).unwrap()),
         Box::new(Bvh::build(&world)),
         Box::new(Bvh::build_four_wide(&world)),
@@ -209,6 +245,21 @@ proptest! {
         rays in prop::collection::vec(ray(), 40),
     ) {
         check_scene(&prims, cells, &rays)?;
+    }
+
+    /// Random scenes inside a room ten times their size, whose walls the
+    /// nested grids keep out of their cells (the stadium's case).
+    #[test]
+    fn scenes_in_a_room_match_brute_force(
+        prims in prop::collection::vec(prim(false), 0..24),
+        cells in resolution(),
+        rays in prop::collection::vec(ray(), 40),
+    ) {
+        let mut all = room(40.0);
+        all.extend(prims);
+        let nested = Grid::build_nested(&build_world(&all), GridSpec::Auto, &NestPolicy::DEFAULT).unwrap();
+        prop_assert_eq!(nested.large_count(), 12, "the walls are kept out of the cells");
+        check_scene(&all, cells, &rays)?;
     }
 
     /// Scenes whose box has zero thickness along z.
@@ -277,11 +328,11 @@ fn identity_for_line(words: &[String], assignment: u32) -> (usize, usize) {
         ("the 4-wide BVH", Box::new(Bvh::build_four_wide(&scene.world))),
         (
             "the nested grid (eager)",
-            Box::new(Grid::build_nested(&scene.world, [4, 4, 4], &EAGER_NESTING).unwrap()),
+            Box::new(Grid::build_nested(&scene.world, GridSpec::Cells([4, 4, 4]), &EAGER_NESTING).unwrap()),
         ),
         (
             "the nested auto grid",
-            Box::new(Grid::build_nested(&scene.world, auto_resolution(&scene.world), &NestPolicy::DEFAULT).unwrap()),
+            Box::new(Grid::build_nested(&scene.world, GridSpec::Auto, &NestPolicy::DEFAULT).unwrap()),
         ),
         (
             "the mailboxed auto grid",

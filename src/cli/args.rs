@@ -99,12 +99,7 @@ pub const FLAGS: &[FlagSpec] = &[
     flag("gouraud", "", "course OpenGL preview: accepted and ignored"),
 ];
 
-/// Grid resolution as asked on the command line.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum GridSpec {
-    Auto,
-    Cells([u32; 3]),
-}
+pub use crate::accel::grid::GridSpec;
 
 #[derive(Clone, Debug, PartialEq)]
 pub struct RenderArgs {

@@ -8,7 +8,7 @@
 //! miss; f32 unused; u32 triangle index). A slot with tfar < 0 is padding.
 
 use super::args::FlagReader;
-use crate::accel::grid::{Grid, NestPolicy, auto_resolution};
+use crate::accel::grid::{Grid, GridSpec, NestPolicy};
 use crate::accel::{AccelKind, Accelerator, Built, Bvh, Linear};
 use crate::error::{Error, Result};
 use crate::geometry::{Ray, Triangle};
@@ -246,8 +246,8 @@ fn build(a: &BenchArgs, world: &World) -> Result<Built> {
             } else {
                 NestPolicy::FLAT
             };
-            let cells = a.grid.unwrap_or_else(|| auto_resolution(world));
-            Built::Grid(Grid::build_nested(world, cells, &policy)?)
+            let size = a.grid.map_or(GridSpec::Auto, GridSpec::Cells);
+            Built::Grid(Grid::build_nested(world, size, &policy)?)
         }
         AccelKind::Bvh | AccelKind::Auto => Built::Bvh(Bvh::build(world)),
     })
@@ -320,7 +320,14 @@ pub fn run_bench(words: &[String]) -> Result<()> {
     let cells = match &built {
         Built::Grid(g) => {
             let c = g.geometry().cells;
-            format!(" cells={}x{}x{} child_grids={}", c[0], c[1], c[2], g.child_count())
+            format!(
+                " cells={}x{}x{} child_grids={} large_prims={}",
+                c[0],
+                c[1],
+                c[2],
+                g.child_count(),
+                g.large_count()
+            )
         }
         _ => String::new(),
     };

@@ -2,7 +2,7 @@
 //! trace, write, report.
 
 use super::args::{GridSpec, RenderArgs, parse_render_args};
-use crate::accel::grid::{NestPolicy, auto_resolution, check_resolution};
+use crate::accel::grid::{NestPolicy, check_resolution};
 use crate::accel::{AccelKind, Built, Bvh, Grid, Linear, auto_kind};
 use crate::error::{Error, Result};
 use crate::image::{check_output_path, write_image};
@@ -137,16 +137,13 @@ pub fn build_accel(args: &RenderArgs, scene: &Scene) -> Result<Built> {
         AccelKind::Linear | AccelKind::Auto => Built::Linear(Linear),
         AccelKind::Bvh => Built::Bvh(Bvh::build(&scene.world)),
         AccelKind::Grid | AccelKind::Nested => {
-            let cells = match args.grid {
-                Some(GridSpec::Cells(c)) => c,
-                Some(GridSpec::Auto) | None => auto_resolution(&scene.world),
-            };
+            let size = args.grid.unwrap_or(GridSpec::Auto);
             let policy = if kind == AccelKind::Nested {
                 NestPolicy::DEFAULT
             } else {
                 NestPolicy::FLAT
             };
-            let grid = Grid::build_nested(&scene.world, cells, &policy)?;
+            let grid = Grid::build_nested(&scene.world, size, &policy)?;
             Built::Grid(if args.mailbox { grid.with_mailbox() } else { grid })
         }
     })

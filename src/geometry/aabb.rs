@@ -74,6 +74,14 @@ impl Aabb {
         self.padded(self.min.abs().max(self.max.abs()) * (4.0 * f32::EPSILON))
     }
 
+    /// Whether this box covers at least half of `region` along two axes or
+    /// more: a floor or a wall of it rather than something standing in it.
+    pub fn spans(&self, region: &Aabb) -> bool {
+        let covered = self.max.min(region.max) - self.min.max(region.min);
+        let half = region.extent() * 0.5;
+        (0..3).filter(|&a| covered[a] >= half[a]).count() >= 2
+    }
+
     /// The parameter interval `[t_enter, t_exit]` over which the ray is inside
     /// the box, clipped to `[tmin, tmax]`, or `None` if it is empty.
     ///
@@ -156,5 +164,20 @@ mod tests {
         assert_eq!(b.min, p);
         assert_eq!(b.max, p);
         assert!(Aabb::EMPTY.is_empty());
+    }
+
+    #[test]
+    fn floors_and_walls_span_a_room_and_furniture_does_not() {
+        let room = Aabb::new(Vec3::new(-10.0, 0.0, -10.0), Vec3::new(10.0, 5.0, 10.0));
+        let floor = Aabb::new(Vec3::new(-10.0, 0.0, -10.0), Vec3::new(10.0, 0.0, 10.0));
+        let half_wall = Aabb::new(Vec3::new(0.0, 0.0, -10.0), Vec3::new(0.0, 2.5, 10.0));
+        let chair = Aabb::new(Vec3::new(-1.0, 0.0, -1.0), Vec3::new(1.0, 3.0, 1.0));
+        // Half the room along x only: one axis is not enough.
+        let beam = Aabb::new(Vec3::new(-5.0, 4.0, 0.0), Vec3::new(5.0, 4.1, 0.1));
+        assert!(floor.spans(&room) && half_wall.spans(&room) && room.spans(&room));
+        assert!(!chair.spans(&room) && !beam.spans(&room));
+        // Just under half along the second axis.
+        let short = Aabb::new(Vec3::new(0.0, 0.0, -10.0), Vec3::new(0.0, 2.49, 10.0));
+        assert!(!short.spans(&room));
     }
 }

@@ -24,9 +24,11 @@
 //! Either way the hit is the one brute force finds: a retested triangle
 //! gives the same distance, which never beats itself.
 
+mod large;
 mod packed;
 mod walk;
 
+use large::LargePrims;
 pub use packed::NestPolicy;
 use packed::{CellRay, Level};
 
@@ -49,8 +51,18 @@ const AUTO_MAX_AXIS: u32 = 512;
 /// Cells per primitive `-grid auto` aims for.
 pub const AUTO_CELLS_PER_PRIM: f32 = 1.0;
 
+/// Grid resolution as asked for: chosen from the contents, or given.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum GridSpec {
+    Auto,
+    Cells([u32; 3]),
+}
+
 #[derive(Clone, Debug)]
 pub struct Grid {
+    /// Primitives spanning the scene, tested before the walk (a nested
+    /// grid's; a uniform grid keeps every primitive in its cells).
+    large: LargePrims,
     geometry: GridGeometry,
     /// Cell `c` holds `prims[cell_start[c]..cell_start[c + 1]]`.
     cell_start: Vec<u32>,
@@ -114,7 +126,11 @@ thread_local! {
 /// that primitives lying on its faces are inside and a flat scene still has
 /// cells of non-zero thickness.
 pub fn grid_bounds(world: &World) -> Aabb {
-    let b = world.bounds();
+    grid_box_around(world.bounds())
+}
+
+/// The box a grid over contents bounded by `b` spans (see [`grid_bounds`]).
+fn grid_box_around(b: Aabb) -> Aabb {
     if b.is_empty() {
         return Aabb::new(Vec3::splat(-1.0), Vec3::splat(1.0));
     }
@@ -131,8 +147,14 @@ pub fn grid_bounds(world: &World) -> Aabb {
 /// The resolution `-grid auto` chooses: about [`AUTO_CELLS_PER_PRIM`] cells
 /// per bounded primitive, with cubic cells shaped by the scene's box.
 pub fn auto_resolution(world: &World) -> [u32; 3] {
-    let n = world.bounded_prims().count().max(1) as f32;
-    let ext = grid_bounds(world).extent();
+    auto_resolution_over(world.bounded_prims().count(), &grid_bounds(world))
+}
+
+/// The resolution `-grid auto` chooses for `count` primitives in a grid
+/// spanning `bounds`.
+fn auto_resolution_over(count: usize, bounds: &Aabb) -> [u32; 3] {
+    let n = count.max(1) as f32;
+    let ext = bounds.extent();
     let volume = ext.x * ext.y * ext.z;
     let side = (volume / (AUTO_CELLS_PER_PRIM * n)).cbrt();
     let pick = |e: f32| ((e / side).round() as u32).clamp(1, AUTO_MAX_AXIS);
@@ -212,19 +234,32 @@ impl Grid {
     /// Builds a uniform grid of `cells` over the scene's bounded primitives
     /// (planes stay outside the cells).
     pub fn build(world: &World, cells: [u32; 3]) -> Result<Grid> {
-        Self::build_nested(world, cells, &NestPolicy::FLAT)
+        Self::build_nested(world, GridSpec::Cells(cells), &NestPolicy::FLAT)
     }
 
-    /// Builds a grid of `cells` whose crowded cells get child grids as
-    /// `policy` says ([`NestPolicy::FLAT`]: none).
-    pub fn build_nested(world: &World, cells: [u32; 3], policy: &NestPolicy) -> Result<Grid> {
+    /// Builds a grid whose crowded cells get child grids as `policy` says
+    /// ([`NestPolicy::FLAT`]: none, and no primitive kept out of the
+    /// cells). The grid spans the primitives left in the cells, and
+    /// [`GridSpec::Auto`] sizes it for them.
+    pub fn build_nested(world: &World, size: GridSpec, policy: &NestPolicy) -> Result<Grid> {
+        let (large, in_cells) = LargePrims::split(world, world.bounded_prims(), policy.large_prims);
+        let bounds = if large.is_empty() {
+            grid_bounds(world)
+        } else {
+            grid_box_around(in_cells.iter().fold(Aabb::EMPTY, |b, &p| b.union(world.bounds_of(p))))
+        };
+        let cells = match size {
+            GridSpec::Cells(c) => c,
+            GridSpec::Auto => auto_resolution_over(in_cells.len(), &bounds),
+        };
         check_resolution(cells)?;
-        let geometry = GridGeometry::new(grid_bounds(world), cells);
-        let (slack, cell_start, prims) = insert(world, &geometry, world.bounded_prims());
+        let geometry = GridGeometry::new(bounds, cells);
+        let (slack, cell_start, prims) = insert(world, &geometry, in_cells.into_iter());
         let level = Level::build(world, geometry, slack, &cell_start, &prims, policy, 0);
         let t = world.triangles.len() as u32;
         let s = world.spheres.len() as u32;
         Ok(Grid {
+            large,
             geometry,
             cell_start,
             prims,
@@ -239,6 +274,11 @@ impl Grid {
     /// Child grids at every depth (0 for a uniform grid).
     pub fn child_count(&self) -> usize {
         self.level.child_count()
+    }
+
+    /// Primitives kept out of the cells and tested once per ray.
+    pub fn large_count(&self) -> usize {
+        self.large.len()
     }
 
     /// Tests primitive references with a mailbox, each primitive once per
@@ -268,6 +308,7 @@ impl Grid {
         std::mem::size_of_val(self.cell_start.as_slice())
             + std::mem::size_of_val(self.prims.as_slice())
             + self.level.memory_bytes()
+            + self.large.memory_bytes()
     }
 
     /// Stored references over all cells (a primitive counts once per cell).
@@ -323,16 +364,13 @@ impl Grid {
     fn intersect_packed(&self, world: &World, ray: &Ray, tmin: f32, tmax: f32, stats: &mut RayStats) -> Option<Hit> {
         let mut best = world.closest_plane(ray, tmin, tmax, stats);
         let mut t_best = best.map_or(tmax, |h| h.t);
+        let r = CellRay::new(ray, tmin);
+        if !self.large.is_empty() {
+            self.large.closest(world, &r, tmin, &mut t_best, &mut best, stats);
+        }
         let mut counts = [0u64; 2];
-        self.level.closest(
-            world,
-            &CellRay::new(ray, tmin),
-            tmin,
-            &mut t_best,
-            &mut best,
-            &mut counts,
-            stats,
-        );
+        self.level
+            .closest(world, &r, tmin, &mut t_best, &mut best, &mut counts, stats);
         stats.cells_traversed += counts[0];
         stats.intersections += counts[1];
         best
@@ -342,10 +380,12 @@ impl Grid {
         if world.any_plane(ray, tmin, tmax, stats) {
             return true;
         }
+        let r = CellRay::new(ray, tmin);
+        if !self.large.is_empty() && self.large.any(world, &r, tmin, tmax, stats) {
+            return true;
+        }
         let mut counts = [0u64; 2];
-        let hit = self
-            .level
-            .any(world, &CellRay::new(ray, tmin), tmin, tmax, &mut counts, stats);
+        let hit = self.level.any(world, &r, tmin, tmax, &mut counts, stats);
         stats.cells_traversed += counts[0];
         stats.intersections += counts[1];
         hit
@@ -354,6 +394,10 @@ impl Grid {
     fn intersect_mailboxed(&self, world: &World, ray: &Ray, tmin: f32, tmax: f32, stats: &mut RayStats) -> Option<Hit> {
         let mut best = world.closest_plane(ray, tmin, tmax, stats);
         let mut t_best = best.map_or(tmax, |h| h.t);
+        if !self.large.is_empty() {
+            let r = CellRay::new(ray, tmin);
+            self.large.closest(world, &r, tmin, &mut t_best, &mut best, stats);
+        }
         self.in_mailbox(|mut mailbox| {
             self.geometry
                 .walk_cells(ray, &ray.inverse_direction(), tmin, t_best, |c, t_exit| {
@@ -376,7 +420,9 @@ impl Grid {
     }
 
     fn occluded_mailboxed(&self, world: &World, ray: &Ray, tmin: f32, tmax: f32, stats: &mut RayStats) -> bool {
-        if world.any_plane(ray, tmin, tmax, stats) {
+        if world.any_plane(ray, tmin, tmax, stats)
+            || (!self.large.is_empty() && self.large.any(world, &CellRay::new(ray, tmin), tmin, tmax, stats))
+        {
             return true;
         }
         self.in_mailbox(|mut mailbox| {

@@ -41,7 +41,7 @@ pub struct CellRay<'a> {
     /// [`SlabRay::octant`]), or [`GENERAL_FORM`] where the octant test does
     /// not apply ([`SlabRay::takes_octant_test`]).
     form: u8,
-    ray4: Ray4,
+    pub(super) ray4: Ray4,
     /// How far past a distance a box test must look (the BVH's margin).
     slack: f32,
 }
@@ -96,6 +96,10 @@ pub struct NestPolicy {
     pub threshold: usize,
     /// Child resolution: about this many cells per primitive of the cell.
     pub cells_per_prim: f32,
+    /// At most this many primitives spanning the scene (see
+    /// [`LargePrims`](super::large::LargePrims)) are kept out of the cells
+    /// and tested once per ray; 0 keeps every primitive in the cells.
+    pub large_prims: usize,
 }
 
 impl NestPolicy {
@@ -103,6 +107,7 @@ impl NestPolicy {
         max_depth: 0,
         threshold: usize::MAX,
         cells_per_prim: 0.0,
+        large_prims: 0,
     };
 
     /// What `-accel nested` builds (see the README for the measurements
@@ -111,6 +116,7 @@ impl NestPolicy {
         max_depth: 2,
         threshold: 256,
         cells_per_prim: super::AUTO_CELLS_PER_PRIM,
+        large_prims: 16,
     };
 }
 
@@ -178,13 +184,6 @@ fn block_bounds(block: &Tri4, lanes: usize) -> Aabb {
     b.padded_for_rounding()
 }
 
-/// Whether a primitive's box covers at least half the cell along two axes.
-fn spans_cell(b: &Aabb, cell: &Aabb) -> bool {
-    let covered = b.max.min(cell.max) - b.min.max(cell.min);
-    let half = cell.extent() * 0.5;
-    (0..3).filter(|&a| covered[a] >= half[a]).count() >= 2
-}
-
 /// About `cells_per_prim` cells per primitive, shaped by the box.
 fn child_resolution(n: usize, bounds: &Aabb, cells_per_prim: f32) -> [u32; 3] {
     let ext = bounds.extent();
@@ -247,7 +246,7 @@ impl Level {
             if depth < policy.max_depth && list.len() > policy.threshold {
                 let cell = geometry.cell_bounds(geometry.cell_at(c));
                 let (big, small): (Vec<PrimRef>, Vec<PrimRef>) =
-                    list.iter().partition(|&&p| spans_cell(&world.bounds_of(p), &cell));
+                    list.iter().partition(|&&p| world.bounds_of(p).spans(&cell));
                 if small.len() > policy.threshold {
                     let bounds = child_bounds(world, &small, &cell, slack);
                     let res = child_resolution(small.len(), &bounds, policy.cells_per_prim);
@@ -475,7 +474,7 @@ impl Level {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::accel::grid::Grid;
+    use crate::accel::grid::{Grid, GridSpec};
     use crate::accel::{Accelerator, Linear};
     use crate::geometry::Triangle;
 
@@ -567,8 +566,9 @@ mod tests {
             max_depth: 1,
             threshold: 16,
             cells_per_prim: 1.0,
+            large_prims: 0,
         };
-        let grid = Grid::build_nested(&world, [4, 4, 4], &policy).unwrap();
+        let grid = Grid::build_nested(&world, GridSpec::Cells([4, 4, 4]), &policy).unwrap();
         assert_eq!(grid.child_count(), 1);
         let child = &grid.level.children[0];
         // The child holds the cluster and not the floor.
