@@ -48,8 +48,18 @@ use std::sync::atomic::{AtomicU64, Ordering};
 pub const MAX_CELLS: u64 = 64 << 20;
 /// Largest resolution `-grid auto` picks along one axis.
 const AUTO_MAX_AXIS: u32 = 512;
-/// Cells per primitive `-grid auto` aims for.
-pub const AUTO_CELLS_PER_PRIM: f32 = 1.0;
+/// Cells per primitive `-grid auto` aims for. With block boxes a crowded
+/// cell costs little more than its boxes, so the fastest grids moved from
+/// about one cell per triangle to a quarter (the README's sweep): fewer
+/// steps per ray, fewer mispredicted ones, a smaller cell table.
+pub const AUTO_CELLS_PER_PRIM: f32 = 0.25;
+/// Small scenes get at least this many cells (but no more than
+/// [`AUTO_SMALL_CELLS_PER_PRIM`] per primitive): a few hundred cells cost
+/// nothing to build, and a quarter cell per primitive leaves a scene of a
+/// hundred triangles a 3x2x3 grid (the faceted gem ran 1.5 times slower
+/// than at 8x6x8).
+const AUTO_MIN_CELLS: f32 = 512.0;
+const AUTO_SMALL_CELLS_PER_PRIM: f32 = 4.0;
 
 /// Grid resolution as asked for: chosen from the contents, or given.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -145,7 +155,8 @@ fn grid_box_around(b: Aabb) -> Aabb {
 }
 
 /// The resolution `-grid auto` chooses: about [`AUTO_CELLS_PER_PRIM`] cells
-/// per bounded primitive, with cubic cells shaped by the scene's box.
+/// per bounded primitive ([`AUTO_MIN_CELLS`] at least, for small scenes),
+/// with cubic cells shaped by the scene's box.
 pub fn auto_resolution(world: &World) -> [u32; 3] {
     auto_resolution_over(world.bounded_prims().count(), &grid_bounds(world))
 }
@@ -154,9 +165,10 @@ pub fn auto_resolution(world: &World) -> [u32; 3] {
 /// spanning `bounds`.
 fn auto_resolution_over(count: usize, bounds: &Aabb) -> [u32; 3] {
     let n = count.max(1) as f32;
+    let cells = (AUTO_CELLS_PER_PRIM * n).max((AUTO_SMALL_CELLS_PER_PRIM * n).min(AUTO_MIN_CELLS));
     let ext = bounds.extent();
     let volume = ext.x * ext.y * ext.z;
-    let side = (volume / (AUTO_CELLS_PER_PRIM * n)).cbrt();
+    let side = (volume / cells).cbrt();
     let pick = |e: f32| ((e / side).round() as u32).clamp(1, AUTO_MAX_AXIS);
     [pick(ext.x), pick(ext.y), pick(ext.z)]
 }
@@ -487,4 +499,26 @@ pub fn rasterize_occupancy(world: &World, cells: [u32; 3]) -> Result<(GridGeomet
         }
     }
     Ok((g, opaque))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn cells(count: usize, ext: Vec3) -> [u32; 3] {
+        auto_resolution_over(count, &Aabb::new(Vec3::ZERO, ext))
+    }
+
+    #[test]
+    fn auto_gives_a_quarter_cell_per_primitive_and_small_scenes_512() {
+        // Large scenes: a quarter cell per primitive, cubic cells.
+        assert_eq!(cells(1_000_000, Vec3::ONE), [63, 63, 63]);
+        assert_eq!(cells(40_000, Vec3::new(4.0, 1.0, 4.0)), [34, 9, 34]);
+        // Small ones: 512 cells, or 4 per primitive below 128.
+        assert_eq!(cells(1_000, Vec3::ONE), [8, 8, 8]);
+        assert_eq!(cells(16, Vec3::ONE), [4, 4, 4]);
+        assert_eq!(cells(0, Vec3::ONE), [2, 2, 2]);
+        // Flat boxes keep at least one cell along the flat axis.
+        assert_eq!(cells(4_000, Vec3::new(10.0, 0.001, 10.0))[1], 1);
+    }
 }
