@@ -154,12 +154,12 @@ impl LeafWriter<'_> {
             "BVH too large for 32-bit leaf words"
         );
         let items = &self.items[start..start + count];
-        let generic = items.iter().any(|it| it.prim().shape() != Shape::Triangle);
+        let generic = items.iter().any(|it| it.prim.shape() != Shape::Triangle);
         for chunk in items.chunks(4) {
-            self.prims.extend(chunk.iter().map(Item::prim));
+            self.prims.extend(chunk.iter().map(|it| it.prim));
             self.prims.resize(self.prims.len().next_multiple_of(4), FILLER);
             self.tri4
-                .push(Tri4::from_prims(self.world, chunk.iter().map(Item::prim)));
+                .push(Tri4::from_prims(self.world, chunk.iter().map(|it| it.prim)));
         }
         leaf_entry(first_block, count, generic)
     }
@@ -242,10 +242,6 @@ impl Item {
             prim,
             bins: 0,
         }
-    }
-
-    fn prim(&self) -> PrimRef {
-        self.prim
     }
 
     /// The centre of the box, as [`Aabb::center`] computes it, lane by lane.
@@ -358,8 +354,8 @@ fn build_binary(items: &mut [Item], start: usize, depth: usize, out: &mut Vec<Bi
     // Best SAH split over every axis and bin boundary.
     let mut best: Option<(f32, usize, usize)> = None; // (cost, axis, split bin)
     if depth < MAX_DEPTH {
-        // One pass bins the items along all three axes at once; the bin
-        // index is computed exactly as `partition` below recomputes it.
+        // One pass bins the items along all three axes at once and leaves
+        // each item its bins, which `partition` below reads back.
         let scale = Vec3::select(extent.cmpgt(Vec3::ZERO), Vec3::splat(BINS as f32) / extent, Vec3::ZERO);
         let mut counts = [[0usize; BINS]; 3];
         let mut rows = [[Rows::EMPTY; BINS]; 3];
@@ -886,7 +882,7 @@ mod tests {
         let b = Aabb::new(Vec3::new(-1.0, 0.0, 2.0), Vec3::new(1.0, 4.0, 2.0));
         let mut it = Item::new(b, PrimRef::new(Shape::Sphere, 12345));
         it.set_bins([15, 0, 9]);
-        assert_eq!(it.prim(), PrimRef::new(Shape::Sphere, 12345));
+        assert_eq!(it.prim, PrimRef::new(Shape::Sphere, 12345));
         assert_eq!((it.bin(0), it.bin(1), it.bin(2)), (15, 0, 9));
         assert_eq!(Vec3::from(it.centroid()), b.center());
         assert_eq!(Rows::EMPTY.union(it.lo, it.hi).area(), area(&b));

@@ -12,21 +12,19 @@
 //! disjoint primitives, and the walk looks only for hits nearer than the
 //! list's.
 
-use super::packed::CellRay;
+use super::packed::{CellRay, pack_block};
 use crate::accel::bvh::Tri4;
 use crate::geometry::Aabb;
 use crate::stats::RayStats;
 use crate::world::{Hit, PrimRef, Shape, World};
-
-/// Filler in [`LargePrims::block_tris`] lanes without a triangle.
-const NO_TRIANGLE: u32 = u32::MAX;
 
 /// The primitives kept out of the cells: triangles four to a block,
 /// others as references.
 #[derive(Clone, Debug, Default)]
 pub struct LargePrims {
     blocks: Vec<Tri4>,
-    /// Triangle index per block lane; [`NO_TRIANGLE`] in unused lanes.
+    /// Triangle index per block lane; [`NO_TRIANGLE`](super::packed::NO_TRIANGLE)
+    /// in unused lanes.
     block_tris: Vec<[u32; 4]>,
     /// Lanes holding a triangle, over all blocks (for the statistics).
     lanes: u64,
@@ -35,17 +33,20 @@ pub struct LargePrims {
 
 impl LargePrims {
     /// Splits `prims` into at most `max` large ones and the rest (in the
-    /// order given). Large: the primitive's box covers at least half of
-    /// the box of all of `prims` along two axes. If more than `max` are
-    /// large, the ones with the largest boxes (by surface area, then by
-    /// order) are kept out and the others stay with the rest: every ray
-    /// pays for the list, so it stays short.
-    pub fn split(world: &World, prims: impl Iterator<Item = PrimRef>, max: usize) -> (LargePrims, Vec<PrimRef>) {
+    /// order given), and returns the box of the rest too (the grid's
+    /// extent; a pass over a million boxes is a tenth of a grid build).
+    /// Large: the primitive's box covers at least half of the box of all of
+    /// `prims` along two axes. If more than `max` are large, the ones with
+    /// the largest boxes (by surface area, then by order) are kept out and
+    /// the others stay with the rest: every ray pays for the list, so it
+    /// stays short.
+    pub fn split(world: &World, prims: impl Iterator<Item = PrimRef>, max: usize) -> (LargePrims, Vec<PrimRef>, Aabb) {
         let all: Vec<PrimRef> = prims.collect();
+        let box_of = |list: &[PrimRef]| list.iter().fold(Aabb::EMPTY, |b, &p| b.union(world.bounds_of(p)));
+        let scene = box_of(&all);
         if max == 0 {
-            return (LargePrims::default(), all);
+            return (LargePrims::default(), all, scene);
         }
-        let scene = all.iter().fold(Aabb::EMPTY, |b, &p| b.union(world.bounds_of(p)));
         let mut large: Vec<(usize, f32)> = all
             .iter()
             .enumerate()
@@ -57,6 +58,9 @@ impl LargePrims {
                 })
             })
             .collect();
+        if large.is_empty() {
+            return (LargePrims::default(), all, scene);
+        }
         large.sort_by(|a, b| b.1.total_cmp(&a.1).then(a.0.cmp(&b.0)));
         large.truncate(max);
         let mut chosen = vec![false; all.len()];
@@ -70,7 +74,9 @@ impl LargePrims {
                 .map(|(&p, _)| p)
                 .collect()
         };
-        (LargePrims::new(world, &pick(true)), pick(false))
+        let rest = pick(false);
+        let rest_box = box_of(&rest);
+        (LargePrims::new(world, &pick(true)), rest, rest_box)
     }
 
     fn new(world: &World, prims: &[PrimRef]) -> LargePrims {
@@ -81,11 +87,8 @@ impl LargePrims {
             ..LargePrims::default()
         };
         for chunk in tris.chunks(4) {
-            let mut ids = [NO_TRIANGLE; 4];
-            for (id, p) in ids.iter_mut().zip(chunk) {
-                *id = p.index() as u32;
-            }
-            list.blocks.push(Tri4::from_prims(world, chunk.iter().copied()));
+            let (block, ids) = pack_block(world, chunk);
+            list.blocks.push(block);
             list.block_tris.push(ids);
         }
         list
@@ -137,8 +140,9 @@ impl LargePrims {
     /// they are made, so a ray that stops at the first hit counts only the
     /// blocks it tested.
     pub fn any(&self, world: &World, r: &CellRay, tmin: f32, tmax: f32, stats: &mut RayStats) -> bool {
-        for (block, ids) in self.blocks.iter().zip(&self.block_tris) {
-            stats.intersections += ids.iter().filter(|&&t| t != NO_TRIANGLE).count() as u64;
+        for (i, block) in self.blocks.iter().enumerate() {
+            // Every block is full but the last.
+            stats.intersections += (self.lanes - 4 * i as u64).min(4);
             if block.intersect(&r.ray4, tmin, tmax).1 != 0 {
                 return true;
             }
@@ -151,6 +155,7 @@ impl LargePrims {
 
 #[cfg(test)]
 mod tests {
+    use super::super::packed::NO_TRIANGLE;
     use super::*;
     use crate::geometry::Triangle;
     use glam::Vec3;
@@ -187,7 +192,7 @@ mod tests {
     #[test]
     fn floors_and_walls_leave_the_cells_and_the_cluster_stays() {
         let world = room();
-        let (large, rest) = LargePrims::split(&world, world.bounded_prims(), 16);
+        let (large, rest, _) = LargePrims::split(&world, world.bounded_prims(), 16);
         assert_eq!(indices(&large), [0, 7, 8, 9]);
         assert_eq!(rest.iter().map(|p| p.index()).collect::<Vec<_>>(), [1, 2, 3, 4, 5, 6]);
         assert_eq!((large.len(), large.blocks.len()), (4, 1));
@@ -196,7 +201,7 @@ mod tests {
     #[test]
     fn a_short_list_keeps_the_largest() {
         let world = room();
-        let (large, rest) = LargePrims::split(&world, world.bounded_prims(), 2);
+        let (large, rest, _) = LargePrims::split(&world, world.bounded_prims(), 2);
         // The floor's two triangles have the largest boxes; the wall stays
         // in the cells, in its place in the order.
         assert_eq!(indices(&large), [0, 7]);
@@ -204,14 +209,14 @@ mod tests {
             rest.iter().map(|p| p.index()).collect::<Vec<_>>(),
             [1, 2, 3, 4, 5, 6, 8, 9]
         );
-        let (none, all) = LargePrims::split(&world, world.bounded_prims(), 0);
+        let (none, all, _) = LargePrims::split(&world, world.bounded_prims(), 0);
         assert!(none.is_empty() && all.len() == 10);
     }
 
     #[test]
     fn counts_every_lane_it_tests() {
         let world = room();
-        let (large, _) = LargePrims::split(&world, world.bounded_prims(), 16);
+        let (large, _, _) = LargePrims::split(&world, world.bounded_prims(), 16);
         let ray = crate::geometry::Ray::new(Vec3::new(0.0, 3.0, 0.0), Vec3::new(0.0, -1.0, 0.0));
         let r = CellRay::new(&ray, 0.0);
         let (mut t, mut best, mut stats) = (f32::INFINITY, None, RayStats::default());

@@ -254,12 +254,8 @@ impl Grid {
     /// cells). The grid spans the primitives left in the cells, and
     /// [`GridSpec::Auto`] sizes it for them.
     pub fn build_nested(world: &World, size: GridSpec, policy: &NestPolicy) -> Result<Grid> {
-        let (large, in_cells) = LargePrims::split(world, world.bounded_prims(), policy.large_prims);
-        let bounds = if large.is_empty() {
-            grid_bounds(world)
-        } else {
-            grid_box_around(in_cells.iter().fold(Aabb::EMPTY, |b, &p| b.union(world.bounds_of(p))))
-        };
+        let (large, in_cells, content) = LargePrims::split(world, world.bounded_prims(), policy.large_prims);
+        let bounds = grid_box_around(content);
         let cells = match size {
             GridSpec::Cells(c) => c,
             GridSpec::Auto => auto_resolution_over(in_cells.len(), &bounds),

@@ -24,7 +24,7 @@ use crate::world::{Hit, PrimRef, Shape, World};
 use glam::Vec3;
 
 /// Filler in [`Level::block_tris`] lanes without a triangle.
-const NO_TRIANGLE: u32 = u32::MAX;
+pub(super) const NO_TRIANGLE: u32 = u32::MAX;
 /// [`PackedCell::child`] of a cell without a child level.
 const NO_CHILD: u32 = u32::MAX;
 /// A cell of at least this many blocks keeps their boxes, and a ray tests
@@ -184,6 +184,16 @@ fn block_bounds(block: &Tri4, lanes: usize) -> Aabb {
     b.padded_for_rounding()
 }
 
+/// Up to four triangles as one SIMD block, with the triangle index of each
+/// lane ([`NO_TRIANGLE`] in unused ones).
+pub(super) fn pack_block(world: &World, tris: &[PrimRef]) -> (Tri4, [u32; 4]) {
+    let mut ids = [NO_TRIANGLE; 4];
+    for (id, p) in ids.iter_mut().zip(tris) {
+        *id = p.index() as u32;
+    }
+    (Tri4::from_prims(world, tris.iter().copied()), ids)
+}
+
 /// About `cells_per_prim` cells per primitive, shaped by the box.
 fn child_resolution(n: usize, bounds: &Aabb, cells_per_prim: f32) -> [u32; 3] {
     let ext = bounds.extent();
@@ -272,11 +282,7 @@ impl Level {
             // (sorting them along a Morton curve measured no fewer tests).
             let boxed = tris.div_ceil(4) >= BOXED_BLOCKS;
             for (i, chunk) in here[..tris].chunks(4).enumerate() {
-                let mut ids = [NO_TRIANGLE; 4];
-                for (id, p) in ids.iter_mut().zip(chunk) {
-                    *id = p.index() as u32;
-                }
-                let block = Tri4::from_prims(world, chunk.iter().copied());
+                let (block, ids) = pack_block(world, chunk);
                 level.blocks.push(block);
                 level.block_tris.push(ids);
                 if boxed {
