@@ -16,7 +16,9 @@
 # pass of REPEAT, over ROUNDS rounds of the whole suite (both tracers
 # interleaved); medians are printed beside them. Embree's figure is
 # rtcIntersect1 (mode 1, its default HIGH-quality build), its build figure
-# MEDIUM on one thread.
+# MEDIUM on one thread. The "bvh pairs" rows trace two consecutive rays per
+# call (`bench --pairs`, as the renderer traces eye rays); beside them,
+# Embree's packets of four (rtcIntersect4) for a like-for-like figure.
 set -euo pipefail
 here=$(cd "$(dirname "$0")/.." && pwd)
 shared=${GRIDTRACE_SHARED:-$(cd "$here/.." && pwd)/shared}
@@ -41,14 +43,14 @@ log="$work/log"
 run() { # name, camera args...
     local name=$1; shift
     echo "# scene=$name" >> "$log"
-    "$eb" --obj "$work/$name.obj" --size 1024x1024 "$@" --quality high,medium --modes 1 --incoherent \
+    "$eb" --obj "$work/$name.obj" --size 1024x1024 "$@" --quality high,medium --modes 1,4 --incoherent \
         --repeat "$rep" --write-rays "$work/$name" >> "$log"
-    local accels=("--grid auto" "--accel nested --grid auto" "--accel bvh")
+    local accels=("--grid auto" "--accel nested --grid auto" "--accel bvh" "--accel bvh --pairs")
     # The uniform grid puts the stadium's whole blob into a handful of cells
     # (hundreds of thousands of tests per ray that hits it: minutes per
     # pass). It is the case nested grids are for; skipped unless asked.
     if [ "$name" = stadium ] && [ -z "${WITH_STADIUM_GRID:-}" ]; then
-        accels=("--accel nested --grid auto" "--accel bvh")
+        accels=("--accel nested --grid auto" "--accel bvh" "--accel bvh --pairs")
         echo "# skipped: uniform grid on stadium" >> "$log"
     fi
     for rays in primary bounce; do
@@ -68,7 +70,7 @@ done
 
 python3 - "$log" <<'PY'
 import sys, math
-embree, embree_med, builds, scene = {}, {}, {}, None
+embree, embree_med, embree4, builds, scene = {}, {}, {}, {}, None
 ours, order = {}, []
 def kv(line):
     return dict(w.split("=", 1) for w in line.split()[1:] if "=" in w)
@@ -87,11 +89,14 @@ for line in open(sys.argv[1]):
         if d["query"] == "closest" and d["threads"] == "1" and d["mode"] == "1":
             keep_max(embree, (scene, d["rays"]), float(d["mrays_per_core_cpu_best"]))
             keep_max(embree_med, (scene, d["rays"]), float(d["mrays_per_core_cpu_median"]))
+        if d["query"] == "closest" and d["threads"] == "1" and d["mode"] == "4":
+            keep_max(embree4, (scene, d["rays"]), float(d["mrays_per_core_cpu_best"]))
     elif line.startswith("build accel="):
         cur_build = kv(line)
     elif line.startswith("trace accel="):
         d = kv(line)
-        key = (scene, d["rays"], d["accel"])
+        accel = d["accel"] + (" pairs" if d.get("pairs") == "yes" else "")
+        key = (scene, d["rays"], accel)
         if key not in ours:
             order.append(key)
             ours[key] = {"build_ms": 1e30, "best": 0.0, "median": 0.0, "wall2": 0.0, "wall1": 0.0}
@@ -105,8 +110,8 @@ for line in open(sys.argv[1]):
             e["mismatches"] = d["mismatches"]
         else:
             e["wall2"] = max(e["wall2"], float(d["mrays_wall_median"]))
-print("| mesh | rays | accel | ours Mrays/s/core | Embree rtcIntersect1 Mrays/s/core | ratio | ratio of medians | 2 threads / 1 (wall) | build ms ours | Embree MEDIUM 1T ms | bytes/tri | mismatches |")
-print("|---|---|---|---|---|---|---|---|---|---|---|---|")
+print("| mesh | rays | accel | ours Mrays/s/core | Embree rtcIntersect1 Mrays/s/core | ratio | ratio of medians | 2 threads / 1 (wall) | build ms ours | Embree MEDIUM 1T ms | bytes/tri | mismatches | Embree rtcIntersect4 | ratio to 4 |")
+print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
 ratios = {}
 for key in order:
     scene, rays, accel = key
@@ -116,7 +121,12 @@ for key in order:
     ratio_med = e["median"] / embree_med.get((scene, rays), float("nan"))
     ratios.setdefault((accel, rays), []).append((scene, ratio))
     speed2 = e["wall2"] / e["wall1"] if e["wall1"] else float("nan")
-    print(f"| {scene} | {rays} | {accel} | {e['best']:.2f} | {emb:.2f} | {ratio:.2f} | {ratio_med:.2f} | {speed2:.2f} | {e['build_ms']:.1f} | {builds.get(scene, float('nan')):.1f} | {float(e['bytes']):.1f} | {e['mismatches']} |")
+    # Two rays per call against Embree's packets of four (rtcIntersect4).
+    if accel.endswith(" pairs") and (scene, rays) in embree4:
+        e4, r4 = f"{embree4[(scene, rays)]:.2f}", f"{e['best'] / embree4[(scene, rays)]:.2f}"
+    else:
+        e4, r4 = "", ""
+    print(f"| {scene} | {rays} | {accel} | {e['best']:.2f} | {emb:.2f} | {ratio:.2f} | {ratio_med:.2f} | {speed2:.2f} | {e['build_ms']:.1f} | {builds.get(scene, float('nan')):.1f} | {float(e['bytes']):.1f} | {e['mismatches']} | {e4} | {r4} |")
 print()
 for (accel, rays), lst in sorted(ratios.items()):
     gm3 = [r for s, r in lst if s in ("bunny", "sphere", "terrain")]

@@ -192,6 +192,9 @@ fn check_scene(prims: &[Prim], cells: [u32; 3], rays: &[(Ray, f32)]) -> Result<(
         Box::new(Bvh::build(&world)),
         Box::new(Bvh::build_four_wide(&world)),
     ];
+    for grid in &grids {
+        check_pairs(grid.as_ref(), &world, rays)?;
+    }
     for (ray, tmin) in rays {
         let mut s = RayStats::default();
         let expect = Linear.intersect(&world, ray, *tmin, f32::INFINITY, &mut s);
@@ -222,6 +225,47 @@ fn check_scene(prims: &[Prim], cells: [u32; 3], rays: &[(Ray, f32)]) -> Result<(
                 blocked,
                 "any-hit differs for {:?}",
                 ray
+            );
+        }
+    }
+    Ok(())
+}
+
+/// `intersect_pair` returns, ray for ray, what `intersect` returns (the
+/// same primitive and the same bits of t) and counts the same tests: for
+/// neighbours in the list, and for rays sharing an origin (eye rays, which
+/// the BVH walks side by side when they share an octant too).
+fn check_pairs(accel: &dyn Accelerator, world: &World, rays: &[(Ray, f32)]) -> Result<(), TestCaseError> {
+    for w in rays.windows(2) {
+        let ((a, ta), (b, tb)) = (w[0], w[1]);
+        let near = a.direction + 0.05 * b.direction;
+        let near = if near.length_squared() > 1e-6 {
+            near
+        } else {
+            a.direction
+        };
+        let pairs = [
+            (a, b, ta, tb),
+            (a, Ray::new(a.origin, b.direction), ta, ta),
+            (a, Ray::new(a.origin, near), ta, ta),
+        ];
+        for (a, b, ta, tb) in pairs {
+            let tmax = [f32::INFINITY, 4.0];
+            let (mut one, mut two) = (RayStats::default(), RayStats::default());
+            let singles = [
+                accel.intersect(world, &a, ta, tmax[0], &mut one),
+                accel.intersect(world, &b, tb, tmax[1], &mut one),
+            ];
+            let paired = accel.intersect_pair(world, [&a, &b], [ta, tb], tmax, &mut two);
+            for (s, p) in singles.iter().zip(&paired) {
+                prop_assert_eq!(s.map(|h| (h.prim, h.t.to_bits())), p.map(|h| (h.prim, h.t.to_bits())));
+            }
+            prop_assert_eq!(
+                one.intersections,
+                two.intersections,
+                "tests counted for {:?} {:?}",
+                a,
+                b
             );
         }
     }

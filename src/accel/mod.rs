@@ -21,6 +21,22 @@ pub trait Accelerator: Sync {
     /// Closest hit with `tmin < t < tmax`.
     fn intersect(&self, world: &World, ray: &Ray, tmin: f32, tmax: f32, stats: &mut RayStats) -> Option<Hit>;
 
+    /// The closest hits of two rays, each what [`Accelerator::intersect`]
+    /// returns for it; a structure may walk them side by side.
+    fn intersect_pair(
+        &self,
+        world: &World,
+        rays: [&Ray; 2],
+        tmin: [f32; 2],
+        tmax: [f32; 2],
+        stats: &mut RayStats,
+    ) -> [Option<Hit>; 2] {
+        [
+            self.intersect(world, rays[0], tmin[0], tmax[0], stats),
+            self.intersect(world, rays[1], tmin[1], tmax[1], stats),
+        ]
+    }
+
     /// Whether any primitive is hit with `tmin < t < tmax`; may stop early.
     fn occluded(&self, world: &World, ray: &Ray, tmin: f32, tmax: f32, stats: &mut RayStats) -> bool;
 

@@ -78,6 +78,7 @@ struct BenchArgs {
     query: Query,
     threads: Option<usize>,
     repeat: usize,
+    pairs: bool,
 }
 
 fn parse(words: &[String]) -> Result<BenchArgs> {
@@ -89,6 +90,7 @@ fn parse(words: &[String]) -> Result<BenchArgs> {
     let mut query = Query::Closest;
     let mut threads = None;
     let mut repeat = 5;
+    let mut pairs = false;
     let mut flags = FlagReader::new(words);
     while let Some((w, name)) = flags.next_flag() {
         let mut value = |what: &str| flags.value(what);
@@ -128,6 +130,7 @@ fn parse(words: &[String]) -> Result<BenchArgs> {
             }
             Some("threads") => threads = Some(flags.number("a count", 1usize, 1024)?),
             Some("repeat") => repeat = flags.number("a count", 1usize, 1000)?,
+            Some("pairs") => pairs = true,
             _ => return Err(Error::Usage(format!("bench: unknown argument `{w}`"))),
         }
     }
@@ -139,6 +142,7 @@ fn parse(words: &[String]) -> Result<BenchArgs> {
         query,
         threads,
         repeat,
+        pairs,
     })
 }
 
@@ -174,8 +178,56 @@ fn median(v: &mut [f64]) -> f64 {
 /// Slots traced per task: 4 tiles of 8x8, as embree_bench groups them.
 const CHUNK: usize = 256;
 
-/// Traces every valid slot once; `out[i]` gets the hit t (or +inf).
-fn trace_pass(world: &World, accel: &dyn Accelerator, rays: &[BenchRay], query: Query, out: &mut [f32]) -> RayStats {
+/// The ray and the open interval the bench traces for a slot: Embree's
+/// interval is closed, ours open, so it is widened by one step each way.
+fn slot_ray(r: &BenchRay) -> (Ray, f32, f32) {
+    (Ray::new(r.origin, r.direction), r.tnear.next_down(), r.tfar.next_up())
+}
+
+/// Traces every valid slot once; `out[i]` gets the hit t (or +inf). With
+/// `pairs`, the closest hits of consecutive valid
+/// slots two at a time through [`Accelerator::intersect_pair`], as the
+/// renderer traces its eye rays (the same hits; a structure may walk the
+/// two side by side).
+fn trace_pass(
+    world: &World,
+    accel: &dyn Accelerator,
+    rays: &[BenchRay],
+    query: Query,
+    pairs: bool,
+    out: &mut [f32],
+) -> RayStats {
+    let t_of = |h: Option<crate::world::Hit>| h.map_or(f32::INFINITY, |h| h.t);
+    if pairs && query == Query::Closest {
+        return out
+            .par_chunks_mut(CHUNK)
+            .zip(rays.par_chunks(CHUNK))
+            .map(|(out, rays)| {
+                let mut stats = RayStats::default();
+                let mut waiting: Option<usize> = None;
+                for (i, r) in rays.iter().enumerate() {
+                    if r.tfar < 0.0 {
+                        continue;
+                    }
+                    let Some(w) = waiting.take() else {
+                        waiting = Some(i);
+                        continue;
+                    };
+                    let ((ra, a0, a1), (rb, b0, b1)) = (slot_ray(&rays[w]), slot_ray(r));
+                    let [ha, hb] = accel.intersect_pair(world, [&ra, &rb], [a0, b0], [a1, b1], &mut stats);
+                    (out[w], out[i]) = (t_of(ha), t_of(hb));
+                }
+                if let Some(w) = waiting {
+                    let (ray, t0, t1) = slot_ray(&rays[w]);
+                    out[w] = t_of(accel.intersect(world, &ray, t0, t1, &mut stats));
+                }
+                stats
+            })
+            .reduce(RayStats::default, |mut a, b| {
+                a.merge(&b);
+                a
+            });
+    }
     out.par_chunks_mut(CHUNK)
         .zip(rays.par_chunks(CHUNK))
         .map(|(out, rays)| {
@@ -184,13 +236,9 @@ fn trace_pass(world: &World, accel: &dyn Accelerator, rays: &[BenchRay], query: 
                 if r.tfar < 0.0 {
                     continue;
                 }
-                let ray = Ray::new(r.origin, r.direction);
-                // Embree's interval is closed; ours is open: widen by one step.
-                let (t0, t1) = (r.tnear.next_down(), r.tfar.next_up());
+                let (ray, t0, t1) = slot_ray(r);
                 *o = match query {
-                    Query::Closest => accel
-                        .intersect(world, &ray, t0, t1, &mut stats)
-                        .map_or(f32::INFINITY, |h| h.t),
+                    Query::Closest => t_of(accel.intersect(world, &ray, t0, t1, &mut stats)),
                     Query::Any => {
                         if accel.occluded(world, &ray, t0, t1, &mut stats) {
                             0.0
@@ -354,11 +402,11 @@ pub fn run_bench(words: &[String]) -> Result<()> {
             .build()
             .map_err(|e| Error::Invalid(e.to_string()))?;
         let accel = built.as_accel();
-        let counted = pool.install(|| trace_pass(&world, accel, &rays, a.query, &mut out)); // warm-up
+        let counted = pool.install(|| trace_pass(&world, accel, &rays, a.query, a.pairs, &mut out)); // warm-up
         let (mut walls, mut cpus) = (Vec::new(), Vec::new());
         for _ in 0..a.repeat {
             let (c0, t0) = (process_cpu_seconds(), Instant::now());
-            pool.install(|| trace_pass(&world, accel, &rays, a.query, &mut out));
+            pool.install(|| trace_pass(&world, accel, &rays, a.query, a.pairs, &mut out));
             walls.push(t0.elapsed().as_secs_f64());
             cpus.push(process_cpu_seconds() - c0);
         }
@@ -370,7 +418,7 @@ pub fn run_bench(words: &[String]) -> Result<()> {
         println!(
             "trace accel={} rays={label} query={} threads={threads} nrays={valid} hits={hits} sum_t={:.6} \
              wall_ms_median={:.3} cpu_ms_median={:.3} mrays_wall_median={:.3} mrays_per_core_cpu_median={:.3} \
-             mrays_per_core_cpu_best={:.3} mismatches={} isect_per_ray={:.2} cells_per_ray={:.2}",
+             mrays_per_core_cpu_best={:.3} mismatches={} isect_per_ray={:.2} cells_per_ray={:.2} pairs={}",
             accel_name(a.accel),
             if a.query == Query::Closest { "closest" } else { "any" },
             if a.query == Query::Closest { sum_t } else { 0.0 },
@@ -381,7 +429,12 @@ pub fn run_bench(words: &[String]) -> Result<()> {
             n / cpu_best.max(1e-9) * 1e-6,
             mismatches(&rays, &out, a.query),
             counted.intersections as f64 / n.max(1.0),
-            counted.cells_traversed as f64 / n.max(1.0)
+            counted.cells_traversed as f64 / n.max(1.0),
+            if a.pairs && a.query == Query::Closest {
+                "yes"
+            } else {
+                "no"
+            }
         );
     }
     if let Some(rss) = peak_rss_mib() {
@@ -436,8 +489,12 @@ mod tests {
         world.triangle_materials.push(0);
         let bvh = Bvh::build(&world);
         let mut out = vec![f32::INFINITY; 3];
-        trace_pass(&world, &bvh, &rays, Query::Closest, &mut out);
+        trace_pass(&world, &bvh, &rays, Query::Closest, false, &mut out);
         assert_eq!(out[0], 5.0);
+        let mut paired = vec![f32::INFINITY; 3];
+        trace_pass(&world, &bvh, &rays, Query::Closest, true, &mut paired);
+        let bits = |v: &[f32]| v.iter().map(|t| t.to_bits()).collect::<Vec<_>>();
+        assert_eq!(bits(&paired), bits(&out));
         assert_eq!(mismatches(&rays, &out, Query::Closest), 0);
         out[0] = 5.1;
         assert_eq!(mismatches(&rays, &out, Query::Closest), 1);

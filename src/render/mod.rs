@@ -115,6 +115,18 @@ pub fn render_pixels<F>(width: u32, height: u32, progress: &Progress, pixel: F) 
 where
     F: Fn(u32, u32, &mut RayStats) -> Sample + Sync,
 {
+    render_runs(width, height, progress, |i0, i1, j, stats, out| {
+        out.extend((i0..i1).map(|i| pixel(i, j, stats)));
+    })
+}
+
+/// [`render_pixels`] by runs of a row: `run(i0, i1, j_from_bottom, stats,
+/// out)` pushes the samples of pixels `i0..i1` of row `j`, left to right,
+/// so a caller can trace neighbouring pixels together.
+pub fn render_runs<F>(width: u32, height: u32, progress: &Progress, run: F) -> (Frame, RayStats)
+where
+    F: Fn(u32, u32, u32, &mut RayStats, &mut Vec<Sample>) + Sync,
+{
     let tiles_x = width.div_ceil(TILE);
     let tiles_y = height.div_ceil(TILE);
     let results: Vec<(Vec<Sample>, RayStats)> = (0..tiles_x * tiles_y)
@@ -126,10 +138,7 @@ where
             let mut stats = RayStats::default();
             let mut out = Vec::with_capacity(((x1 - x0) * (y1 - y0)) as usize);
             for row in y0..y1 {
-                let j = height - 1 - row;
-                for i in x0..x1 {
-                    out.push(pixel(i, j, &mut stats));
-                }
+                run(x0, x1, height - 1 - row, &mut stats, &mut out);
             }
             progress.advance();
             (out, stats)
@@ -160,14 +169,27 @@ where
 /// Ray traces the scene through `tracer` (the normal render).
 pub fn render(scene: &Scene, tracer: &Tracer, width: u32, height: u32, progress: &Progress) -> (Frame, RayStats) {
     let tmin = scene.camera.tmin();
-    render_pixels(width, height, progress, |i, j, stats| {
+    let eye_ray = |i, j| {
         let (x, y) = pixel_to_plane(i, j, width, height);
-        let ray = scene.camera.ray(x, y);
-        let (color, hit) = tracer.trace_eye(&ray, tmin, stats);
-        Sample {
-            color,
-            t: hit.map(|h| h.0),
-            normal: hit.map(|h| h.1).unwrap_or(Vec3::ZERO),
+        scene.camera.ray(x, y)
+    };
+    let sample = |(color, hit): (Vec3, Option<(f32, Vec3)>)| Sample {
+        color,
+        t: hit.map(|h| h.0),
+        normal: hit.map(|h| h.1).unwrap_or(Vec3::ZERO),
+    };
+    // Eye rays two pixels at a time: they leave the same point in nearly
+    // the same direction, so a structure can walk them side by side.
+    render_runs(width, height, progress, |i0, i1, j, stats, out| {
+        let mut i = i0;
+        while i + 1 < i1 {
+            let (a, b) = (eye_ray(i, j), eye_ray(i + 1, j));
+            let [sa, sb] = tracer.trace_eye_pair([&a, &b], tmin, stats);
+            out.extend([sample(sa), sample(sb)]);
+            i += 2;
+        }
+        if i < i1 {
+            out.push(sample(tracer.trace_eye(&eye_ray(i, j), tmin, stats)));
         }
     })
 }

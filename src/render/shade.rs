@@ -94,7 +94,22 @@ impl Tracer<'_> {
     /// The eye ray's trace, also returning its hit for depth and normal images.
     pub fn trace_eye(&self, ray: &Ray, tmin: f32, stats: &mut RayStats) -> (Vec3, Option<(f32, Vec3)>) {
         stats.non_shadow_rays += 1;
-        match self.accel.intersect(self.world, ray, tmin, f32::INFINITY, stats) {
+        let hit = self.accel.intersect(self.world, ray, tmin, f32::INFINITY, stats);
+        self.shade_eye(ray, hit, stats)
+    }
+
+    /// [`Tracer::trace_eye`] for two eye rays, their hits found together
+    /// ([`crate::accel::Accelerator::intersect_pair`]); the same colours,
+    /// hits and statistics as two calls.
+    pub fn trace_eye_pair(&self, rays: [&Ray; 2], tmin: f32, stats: &mut RayStats) -> [(Vec3, Option<(f32, Vec3)>); 2] {
+        stats.non_shadow_rays += 2;
+        let inf = f32::INFINITY;
+        let [a, b] = self.accel.intersect_pair(self.world, rays, [tmin; 2], [inf; 2], stats);
+        [self.shade_eye(rays[0], a, stats), self.shade_eye(rays[1], b, stats)]
+    }
+
+    fn shade_eye(&self, ray: &Ray, hit: Option<Hit>, stats: &mut RayStats) -> (Vec3, Option<(f32, Vec3)>) {
+        match hit {
             Some(hit) => {
                 let normal = self.world.normal_at(&hit, ray);
                 (self.shade(ray, &hit, 0, 1.0, 1.0, stats), Some((hit.t, normal)))

@@ -639,7 +639,7 @@ impl Bvh {
 
     /// Closest-hit traversal for one form of box test: descends into the
     /// nearest box hit without a stack round trip and pushes the others
-    /// far to near.
+    /// far to near (see [`ClosestWalk::step`]).
     #[inline(always)]
     #[allow(clippy::too_many_arguments)]
     fn closest<const W: usize, T: BoxTest<W>>(
@@ -652,77 +652,12 @@ impl Bvh {
         tmax: f32,
         stats: &mut RayStats,
     ) -> Option<Hit> {
-        let mut best = world.closest_plane(ray, tmin, tmax, stats);
-        let mut t_best = best.map_or(tmax, |h| h.t);
-        if nodes.is_empty() {
-            return best;
+        let mut walk = ClosestWalk::new(world, ray, boxes, tmin, tmax, stats);
+        if !nodes.is_empty() {
+            let mut stack = Stack::new();
+            while walk.step(&mut stack, self, nodes, world, stats) {}
         }
-        let ray4 = Ray4::new(ray);
-        let slack = origin_slack(ray);
-        let mut cull = widen(t_best, slack);
-        // Entries: a node index, or a leaf (see `leaf_entry`).
-        let mut stack = Stack::<(u32, f32)>::new();
-        let mut cur = 0u32;
-        'walk: loop {
-            if cur & LEAF_BIT == 0 {
-                let node = &nodes[cur as usize];
-                let (dist, mut mask) = boxes.test(&node.boxes, tmin, cull);
-                if mask != 0 {
-                    let first = mask.trailing_zeros() as usize;
-                    mask &= mask - 1;
-                    if mask == 0 {
-                        cur = node.child[first];
-                        continue 'walk;
-                    }
-                    let second = mask.trailing_zeros() as usize;
-                    mask &= mask - 1;
-                    let a = (node.child[first], dist[first]);
-                    let b = (node.child[second], dist[second]);
-                    if mask == 0 {
-                        // Two, the commonest case after one: push the far
-                        // one (on a tie, the lower lane) and go on with the
-                        // near one, no sort.
-                        let (near, far) = if a.1 < b.1 { (a, b) } else { (b, a) };
-                        stack.push(far);
-                        cur = near.0;
-                        continue 'walk;
-                    }
-                    // Three or more: push them all, sort the pushed run so
-                    // the nearest is on top (equal distances keep lane
-                    // order, the later lane on top), and go on with it.
-                    let run = stack.len;
-                    stack.push(a);
-                    stack.sort_in(run, b);
-                    while mask != 0 {
-                        let lane = mask.trailing_zeros() as usize;
-                        mask &= mask - 1;
-                        stack.sort_in(run, (node.child[lane], dist[lane]));
-                    }
-                    debug_assert!(stack.len - run >= 3);
-                    let Some((entry, _)) = stack.pop() else {
-                        unreachable!("three entries were pushed")
-                    };
-                    cur = entry;
-                    continue 'walk;
-                }
-            } else {
-                let before = t_best;
-                self.leaf_closest(world, cur, ray, &ray4, tmin, &mut t_best, &mut best, stats);
-                if t_best != before {
-                    cull = widen(t_best, slack);
-                }
-            }
-            loop {
-                let Some((entry, near)) = stack.pop() else {
-                    break 'walk;
-                };
-                if near <= cull {
-                    cur = entry;
-                    continue 'walk;
-                }
-            }
-        }
-        best
+        walk.best
     }
 
     /// Any-hit traversal for one form of box test; order does not matter,
@@ -775,6 +710,207 @@ impl Bvh {
     }
 }
 
+/// One ray's closest-hit traversal, resumable: [`ClosestWalk::step`] does
+/// one node or leaf and leaves the next one in `cur`, so two rays can walk
+/// side by side, each one's node tests filling the other's waits.
+struct ClosestWalk<'r, const W: usize, T> {
+    ray: &'r Ray,
+    ray4: Ray4,
+    boxes: T,
+    tmin: f32,
+    t_best: f32,
+    best: Option<Hit>,
+    slack: f32,
+    cull: f32,
+    cur: u32,
+}
+
+impl<'r, const W: usize, T: BoxTest<W>> ClosestWalk<'r, W, T> {
+    #[inline(always)]
+    fn new(world: &World, ray: &'r Ray, boxes: T, tmin: f32, tmax: f32, stats: &mut RayStats) -> Self {
+        let best = world.closest_plane(ray, tmin, tmax, stats);
+        let t_best = best.map_or(tmax, |h| h.t);
+        let slack = origin_slack(ray);
+        ClosestWalk {
+            ray,
+            ray4: Ray4::new(ray),
+            boxes,
+            tmin,
+            t_best,
+            best,
+            slack,
+            cull: widen(t_best, slack),
+            cur: 0,
+        }
+    }
+
+    /// Tests `cur` and moves on to the next node or leaf to test; false
+    /// when the walk is over. `stack` is this walk's own (entries: a node
+    /// index, or a leaf word, with the entry distance); it is kept out of
+    /// the walk so the walk's few words stay in registers (inside, the
+    /// single-ray traversal ran 9% more instructions).
+    #[inline(always)]
+    fn step(
+        &mut self,
+        stack: &mut Stack<(u32, f32)>,
+        bvh: &Bvh,
+        nodes: &[Node<W>],
+        world: &World,
+        stats: &mut RayStats,
+    ) -> bool {
+        let cur = self.cur;
+        if cur & LEAF_BIT == 0 {
+            let node = &nodes[cur as usize];
+            let (dist, mut mask) = self.boxes.test(&node.boxes, self.tmin, self.cull);
+            if mask != 0 {
+                let first = mask.trailing_zeros() as usize;
+                mask &= mask - 1;
+                if mask == 0 {
+                    self.cur = node.child[first];
+                    return true;
+                }
+                let second = mask.trailing_zeros() as usize;
+                mask &= mask - 1;
+                let a = (node.child[first], dist[first]);
+                let b = (node.child[second], dist[second]);
+                if mask == 0 {
+                    // Two, the commonest case after one: push the far one
+                    // (on a tie, the lower lane) and go on with the near
+                    // one, no sort.
+                    let (near, far) = if a.1 < b.1 { (a, b) } else { (b, a) };
+                    stack.push(far);
+                    self.cur = near.0;
+                    return true;
+                }
+                // Three or more: push them all, sort the pushed run so the
+                // nearest is on top (equal distances keep lane order, the
+                // later lane on top), and go on with it.
+                let run = stack.len;
+                stack.push(a);
+                stack.sort_in(run, b);
+                while mask != 0 {
+                    let lane = mask.trailing_zeros() as usize;
+                    mask &= mask - 1;
+                    stack.sort_in(run, (node.child[lane], dist[lane]));
+                }
+                debug_assert!(stack.len - run >= 3);
+                let Some((entry, _)) = stack.pop() else {
+                    unreachable!("three entries were pushed")
+                };
+                self.cur = entry;
+                return true;
+            }
+        } else {
+            let before = self.t_best;
+            bvh.leaf_closest(
+                world,
+                cur,
+                self.ray,
+                &self.ray4,
+                self.tmin,
+                &mut self.t_best,
+                &mut self.best,
+                stats,
+            );
+            if self.t_best != before {
+                self.cull = widen(self.t_best, self.slack);
+            }
+        }
+        loop {
+            let Some((entry, near)) = stack.pop() else {
+                return false;
+            };
+            if near <= self.cull {
+                self.cur = entry;
+                return true;
+            }
+        }
+    }
+}
+
+impl Bvh {
+    /// Two closest-hit walks interleaved step by step; each returns what
+    /// [`Bvh::closest`] returns for its ray.
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    fn closest_pair<const W: usize, T: BoxTest<W>>(
+        &self,
+        nodes: &[Node<W>],
+        world: &World,
+        rays: [&Ray; 2],
+        tests: [T; 2],
+        tmin: [f32; 2],
+        tmax: [f32; 2],
+        stats: &mut RayStats,
+    ) -> [Option<Hit>; 2] {
+        let mut a = ClosestWalk::new(world, rays[0], tests[0], tmin[0], tmax[0], stats);
+        let mut b = ClosestWalk::new(world, rays[1], tests[1], tmin[1], tmax[1], stats);
+        if nodes.is_empty() {
+            return [a.best, b.best];
+        }
+        let (mut stack_a, mut stack_b) = (Stack::new(), Stack::new());
+        let (mut a_on, mut b_on) = (true, true);
+        while a_on && b_on {
+            a_on = a.step(&mut stack_a, self, nodes, world, stats);
+            b_on = b.step(&mut stack_b, self, nodes, world, stats);
+        }
+        while a_on {
+            a_on = a.step(&mut stack_a, self, nodes, world, stats);
+        }
+        while b_on {
+            b_on = b.step(&mut stack_b, self, nodes, world, stats);
+        }
+        [a.best, b.best]
+    }
+
+    /// # Safety
+    /// The CPU must support AVX2.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn intersect_pair_avx2(
+        &self,
+        nodes: &[Node<8>],
+        world: &World,
+        rays: [&Ray; 2],
+        tmin: [f32; 2],
+        tmax: [f32; 2],
+        stats: &mut RayStats,
+    ) -> [Option<Hit>; 2] {
+        let Some([sa, sb]) = walkable_together(rays, tmin) else {
+            // SAFETY: the caller's promise.
+            return unsafe {
+                [
+                    self.intersect_avx2(nodes, world, rays[0], tmin[0], tmax[0], stats),
+                    self.intersect_avx2(nodes, world, rays[1], tmin[1], tmax[1], stats),
+                ]
+            };
+        };
+        with_box_test!(sa, tmin[0], |t| {
+            // SAFETY: the caller's promise.
+            let t = unsafe { Avx2::new(t) };
+            let u = t.same_form(&sb);
+            self.closest_pair(nodes, world, rays, [t, u], tmin, tmax, stats)
+        })
+    }
+}
+
+/// The slab rays of two rays that one traversal loop can walk side by
+/// side: the same origin (eye rays of a pinhole camera), both taking the
+/// octant test, in the same octant. Rays from different points (bounces)
+/// walk different parts of the tree, and side by side their branches
+/// predict worse than one at a time (bunny and sphere bounce rays 10-25%
+/// slower when every same-octant pair was walked together), so they go
+/// one by one; the origin is compared first, before any reciprocal.
+#[inline(always)]
+fn walkable_together(rays: [&Ray; 2], tmin: [f32; 2]) -> Option<[SlabRay; 2]> {
+    if rays[0].origin != rays[1].origin {
+        return None;
+    }
+    let slabs = [0, 1].map(|k| SlabRay::new(rays[k].origin, rays[k].direction));
+    let fits = |k: usize| slabs[k].takes_octant_test(tmin[k]);
+    (fits(0) && fits(1) && slabs[0].octant() == slabs[1].octant()).then_some(slabs)
+}
+
 impl Bvh {
     /// The 8-wide traversals, compiled with AVX2 enabled. The triangle
     /// blocks run the same SSE operations as the baseline in VEX encoding:
@@ -785,6 +921,7 @@ impl Bvh {
     /// The CPU must support AVX2.
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
+    #[inline(never)]
     unsafe fn intersect_avx2(
         &self,
         nodes: &[Node<8>],
@@ -830,6 +967,31 @@ impl Accelerator for Bvh {
             // SAFETY: 8-wide nodes are only built where the CPU has AVX2.
             #[cfg(target_arch = "x86_64")]
             Nodes::Eight(nodes) => unsafe { self.intersect_avx2(nodes, world, ray, tmin, tmax, stats) },
+        }
+    }
+
+    fn intersect_pair(
+        &self,
+        world: &World,
+        rays: [&Ray; 2],
+        tmin: [f32; 2],
+        tmax: [f32; 2],
+        stats: &mut RayStats,
+    ) -> [Option<Hit>; 2] {
+        match &self.nodes {
+            Nodes::Four(nodes) => match walkable_together(rays, tmin) {
+                Some([sa, sb]) => with_box_test!(sa, tmin[0], |t| {
+                    let u = t.same_form(&sb);
+                    self.closest_pair(nodes, world, rays, [t, u], tmin, tmax, stats)
+                }),
+                None => [
+                    self.intersect(world, rays[0], tmin[0], tmax[0], stats),
+                    self.intersect(world, rays[1], tmin[1], tmax[1], stats),
+                ],
+            },
+            // SAFETY: 8-wide nodes are only built where the CPU has AVX2.
+            #[cfg(target_arch = "x86_64")]
+            Nodes::Eight(nodes) => unsafe { self.intersect_pair_avx2(nodes, world, rays, tmin, tmax, stats) },
         }
     }
 

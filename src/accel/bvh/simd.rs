@@ -419,6 +419,11 @@ pub trait BoxTest<const W: usize>: Copy {
     /// Entry distance per lane and the mask of lanes whose box the ray
     /// meets within `[tmin, tmax]`; bit-identical to [`intersect_scalar`].
     fn test(&self, b: &Boxes<W>, tmin: f32, tmax: f32) -> ([f32; W], u32);
+
+    /// The same form of test for another ray, which must fit it (for the
+    /// octant form: be oblique, of the same octant, over the same kind of
+    /// interval).
+    fn same_form(&self, r: &SlabRay) -> Self;
 }
 
 /// The octant test for oblique rays whose direction signs are `SIGNS`
@@ -464,6 +469,11 @@ impl<const SIGNS: u8> BoxTest<4> for OctantTest<SIGNS> {
             intersect_octant_scalar(b, &r, tmin, tmax)
         }
     }
+
+    #[inline(always)]
+    fn same_form(&self, r: &SlabRay) -> Self {
+        OctantTest::new(r)
+    }
 }
 
 /// The general test, for rays with a zero direction component.
@@ -493,6 +503,11 @@ impl BoxTest<4> for GeneralTest {
             intersect_scalar(b, &self.ray, tmin, tmax)
         }
     }
+
+    #[inline(always)]
+    fn same_form(&self, r: &SlabRay) -> Self {
+        GeneralTest::new(r)
+    }
 }
 
 /// A box test known to run on a CPU with AVX2, which makes it an 8-wide
@@ -521,6 +536,11 @@ impl<const SIGNS: u8> BoxTest<8> for Avx2<OctantTest<SIGNS>> {
             avx::octant::<SIGNS>(b, &t.origin, &t.inv_dir, &t.inv_far, tmin, widen_far(tmax))
         }
     }
+
+    #[inline(always)]
+    fn same_form(&self, r: &SlabRay) -> Self {
+        Avx2(OctantTest::new(r))
+    }
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -530,6 +550,11 @@ impl BoxTest<8> for Avx2<GeneralTest> {
         let r = &self.0.ray;
         // SAFETY: `Avx2::new`'s promise.
         unsafe { avx::general(b, &r.origin, &r.inv_dir, &r.parallel, tmin, tmax) }
+    }
+
+    #[inline(always)]
+    fn same_form(&self, r: &SlabRay) -> Self {
+        Avx2(GeneralTest::new(r))
     }
 }
 
