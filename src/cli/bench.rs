@@ -178,56 +178,8 @@ fn median(v: &mut [f64]) -> f64 {
 /// Slots traced per task: 4 tiles of 8x8, as embree_bench groups them.
 const CHUNK: usize = 256;
 
-/// The ray and the open interval the bench traces for a slot: Embree's
-/// interval is closed, ours open, so it is widened by one step each way.
-fn slot_ray(r: &BenchRay) -> (Ray, f32, f32) {
-    (Ray::new(r.origin, r.direction), r.tnear.next_down(), r.tfar.next_up())
-}
-
-/// Traces every valid slot once; `out[i]` gets the hit t (or +inf). With
-/// `pairs`, the closest hits of consecutive valid
-/// slots two at a time through [`Accelerator::intersect_pair`], as the
-/// renderer traces its eye rays (the same hits; a structure may walk the
-/// two side by side).
-fn trace_pass(
-    world: &World,
-    accel: &dyn Accelerator,
-    rays: &[BenchRay],
-    query: Query,
-    pairs: bool,
-    out: &mut [f32],
-) -> RayStats {
-    let t_of = |h: Option<crate::world::Hit>| h.map_or(f32::INFINITY, |h| h.t);
-    if pairs && query == Query::Closest {
-        return out
-            .par_chunks_mut(CHUNK)
-            .zip(rays.par_chunks(CHUNK))
-            .map(|(out, rays)| {
-                let mut stats = RayStats::default();
-                let mut waiting: Option<usize> = None;
-                for (i, r) in rays.iter().enumerate() {
-                    if r.tfar < 0.0 {
-                        continue;
-                    }
-                    let Some(w) = waiting.take() else {
-                        waiting = Some(i);
-                        continue;
-                    };
-                    let ((ra, a0, a1), (rb, b0, b1)) = (slot_ray(&rays[w]), slot_ray(r));
-                    let [ha, hb] = accel.intersect_pair(world, [&ra, &rb], [a0, b0], [a1, b1], &mut stats);
-                    (out[w], out[i]) = (t_of(ha), t_of(hb));
-                }
-                if let Some(w) = waiting {
-                    let (ray, t0, t1) = slot_ray(&rays[w]);
-                    out[w] = t_of(accel.intersect(world, &ray, t0, t1, &mut stats));
-                }
-                stats
-            })
-            .reduce(RayStats::default, |mut a, b| {
-                a.merge(&b);
-                a
-            });
-    }
+/// Traces every valid slot once; `out[i]` gets the hit t (or +inf).
+fn trace_pass(world: &World, accel: &dyn Accelerator, rays: &[BenchRay], query: Query, out: &mut [f32]) -> RayStats {
     out.par_chunks_mut(CHUNK)
         .zip(rays.par_chunks(CHUNK))
         .map(|(out, rays)| {
@@ -236,9 +188,13 @@ fn trace_pass(
                 if r.tfar < 0.0 {
                     continue;
                 }
-                let (ray, t0, t1) = slot_ray(r);
+                let ray = Ray::new(r.origin, r.direction);
+                // Embree's interval is closed; ours is open: widen by one step.
+                let (t0, t1) = (r.tnear.next_down(), r.tfar.next_up());
                 *o = match query {
-                    Query::Closest => t_of(accel.intersect(world, &ray, t0, t1, &mut stats)),
+                    Query::Closest => accel
+                        .intersect(world, &ray, t0, t1, &mut stats)
+                        .map_or(f32::INFINITY, |h| h.t),
                     Query::Any => {
                         if accel.occluded(world, &ray, t0, t1, &mut stats) {
                             0.0
@@ -247,6 +203,48 @@ fn trace_pass(
                         }
                     }
                 };
+            }
+            stats
+        })
+        .reduce(RayStats::default, |mut a, b| {
+            a.merge(&b);
+            a
+        })
+}
+
+/// The ray and the open interval the bench traces for a slot: Embree's
+/// interval is closed, ours open, so it is widened by one step each way.
+fn slot_ray(r: &BenchRay) -> (Ray, f32, f32) {
+    (Ray::new(r.origin, r.direction), r.tnear.next_down(), r.tfar.next_up())
+}
+
+/// [`trace_pass`] for closest hits, consecutive valid slots two at a time
+/// through [`Accelerator::intersect_pair`], as the renderer traces its eye
+/// rays (the same hits; a structure may walk the two side by side). Its own
+/// function: folded into `trace_pass` behind a flag, the one-ray loop ran
+/// 5-8% slower (same instructions in the tracer; interleaved best-of).
+fn trace_pass_pairs(world: &World, accel: &dyn Accelerator, rays: &[BenchRay], out: &mut [f32]) -> RayStats {
+    let t_of = |h: Option<crate::world::Hit>| h.map_or(f32::INFINITY, |h| h.t);
+    out.par_chunks_mut(CHUNK)
+        .zip(rays.par_chunks(CHUNK))
+        .map(|(out, rays)| {
+            let mut stats = RayStats::default();
+            let mut waiting: Option<usize> = None;
+            for (i, r) in rays.iter().enumerate() {
+                if r.tfar < 0.0 {
+                    continue;
+                }
+                let Some(w) = waiting.take() else {
+                    waiting = Some(i);
+                    continue;
+                };
+                let ((ra, a0, a1), (rb, b0, b1)) = (slot_ray(&rays[w]), slot_ray(r));
+                let [ha, hb] = accel.intersect_pair(world, [&ra, &rb], [a0, b0], [a1, b1], &mut stats);
+                (out[w], out[i]) = (t_of(ha), t_of(hb));
+            }
+            if let Some(w) = waiting {
+                let (ray, t0, t1) = slot_ray(&rays[w]);
+                out[w] = t_of(accel.intersect(world, &ray, t0, t1, &mut stats));
             }
             stats
         })
@@ -402,11 +400,18 @@ pub fn run_bench(words: &[String]) -> Result<()> {
             .build()
             .map_err(|e| Error::Invalid(e.to_string()))?;
         let accel = built.as_accel();
-        let counted = pool.install(|| trace_pass(&world, accel, &rays, a.query, a.pairs, &mut out)); // warm-up
+        let trace = |out: &mut [f32]| {
+            if a.pairs && a.query == Query::Closest {
+                trace_pass_pairs(&world, accel, &rays, out)
+            } else {
+                trace_pass(&world, accel, &rays, a.query, out)
+            }
+        };
+        let counted = pool.install(|| trace(&mut out)); // warm-up
         let (mut walls, mut cpus) = (Vec::new(), Vec::new());
         for _ in 0..a.repeat {
             let (c0, t0) = (process_cpu_seconds(), Instant::now());
-            pool.install(|| trace_pass(&world, accel, &rays, a.query, a.pairs, &mut out));
+            pool.install(|| trace(&mut out));
             walls.push(t0.elapsed().as_secs_f64());
             cpus.push(process_cpu_seconds() - c0);
         }
@@ -489,10 +494,10 @@ mod tests {
         world.triangle_materials.push(0);
         let bvh = Bvh::build(&world);
         let mut out = vec![f32::INFINITY; 3];
-        trace_pass(&world, &bvh, &rays, Query::Closest, false, &mut out);
+        trace_pass(&world, &bvh, &rays, Query::Closest, &mut out);
         assert_eq!(out[0], 5.0);
         let mut paired = vec![f32::INFINITY; 3];
-        trace_pass(&world, &bvh, &rays, Query::Closest, true, &mut paired);
+        trace_pass_pairs(&world, &bvh, &rays, &mut paired);
         let bits = |v: &[f32]| v.iter().map(|t| t.to_bits()).collect::<Vec<_>>();
         assert_eq!(bits(&paired), bits(&out));
         assert_eq!(mismatches(&rays, &out, Query::Closest), 0);
