@@ -61,6 +61,12 @@ impl Camera {
 
     /// The smallest `t` an eye ray accepts: orthographic rays come from
     /// infinity (the course's rule), perspective rays start at the eye.
+    /// True when every eye ray leaves one point (the perspective camera's
+    /// centre), which lets a structure walk neighbouring eye rays together.
+    pub fn rays_share_origin(&self) -> bool {
+        matches!(self.projection, Projection::Perspective { .. })
+    }
+
     pub fn tmin(&self) -> f32 {
         match self.projection {
             Projection::Orthographic { .. } => f32::NEG_INFINITY,
@@ -104,6 +110,10 @@ mod tests {
         let r = cam.ray(0.5, 0.0);
         assert!((r.direction - Vec3::new(1.0, 0.0, -1.0).normalize()).length() < 1e-6);
         assert_eq!(cam.tmin(), 0.0);
+        // Every eye ray leaves the centre, bit for bit (what lets the
+        // renderer hand neighbouring eye rays to the BVH as a pair).
+        assert!(cam.rays_share_origin());
+        assert_eq!(cam.ray(0.3, -0.2).origin, cam.ray(-0.1, 0.4).origin);
     }
 
     #[test]
@@ -118,5 +128,6 @@ mod tests {
         assert_eq!(r.direction, Vec3::NEG_Z);
         assert!((r.origin - Vec3::new(2.0, -1.0, 10.0)).length() < 1e-6);
         assert_eq!(cam.tmin(), f32::NEG_INFINITY);
+        assert!(!cam.rays_share_origin());
     }
 }

@@ -178,17 +178,20 @@ pub fn render(scene: &Scene, tracer: &Tracer, width: u32, height: u32, progress:
         t: hit.map(|h| h.0),
         normal: hit.map(|h| h.1).unwrap_or(Vec3::ZERO),
     };
-    // Eye rays two pixels at a time: they leave the same point in nearly
-    // the same direction, so a structure can walk them side by side.
+    // Eye rays two pixels at a time when they leave the same point in
+    // nearly the same direction, so a structure can walk them side by side;
+    // an orthographic camera's go one by one (a pair call for rays a
+    // structure cannot walk together costs 5-10% more than two calls).
+    let paired = scene.camera.rays_share_origin();
     render_runs(width, height, progress, |i0, i1, j, stats, out| {
         let mut i = i0;
-        while i + 1 < i1 {
+        while paired && i + 1 < i1 {
             let (a, b) = (eye_ray(i, j), eye_ray(i + 1, j));
             let [sa, sb] = tracer.trace_eye_pair([&a, &b], tmin, stats);
             out.extend([sample(sa), sample(sb)]);
             i += 2;
         }
-        if i < i1 {
+        for i in i..i1 {
             out.push(sample(tracer.trace_eye(&eye_ray(i, j), tmin, stats)));
         }
     })
