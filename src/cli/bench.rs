@@ -188,8 +188,10 @@ fn trace_pass(world: &World, accel: &dyn Accelerator, rays: &[BenchRay], query: 
                 if r.tfar < 0.0 {
                     continue;
                 }
+                // `slot_ray`'s ray and interval, written out: through the
+                // call, this loop traced slower in two interleaved runs
+                // (bunny primary 5-7%; code placement, same work).
                 let ray = Ray::new(r.origin, r.direction);
-                // Embree's interval is closed; ours is open: widen by one step.
                 let (t0, t1) = (r.tnear.next_down(), r.tfar.next_up());
                 *o = match query {
                     Query::Closest => accel
@@ -394,6 +396,8 @@ pub fn run_bench(words: &[String]) -> Result<()> {
         None => vec![1],
     };
     let mut out = vec![f32::INFINITY; rays.len()];
+    // Pairs are for closest hits; any-hit queries are traced one by one.
+    let paired = a.pairs && a.query == Query::Closest;
     for &threads in &thread_counts {
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(threads)
@@ -401,7 +405,7 @@ pub fn run_bench(words: &[String]) -> Result<()> {
             .map_err(|e| Error::Invalid(e.to_string()))?;
         let accel = built.as_accel();
         let trace = |out: &mut [f32]| {
-            if a.pairs && a.query == Query::Closest {
+            if paired {
                 trace_pass_pairs(&world, accel, &rays, out)
             } else {
                 trace_pass(&world, accel, &rays, a.query, out)
@@ -435,11 +439,7 @@ pub fn run_bench(words: &[String]) -> Result<()> {
             mismatches(&rays, &out, a.query),
             counted.intersections as f64 / n.max(1.0),
             counted.cells_traversed as f64 / n.max(1.0),
-            if a.pairs && a.query == Query::Closest {
-                "yes"
-            } else {
-                "no"
-            }
+            if paired { "yes" } else { "no" }
         );
     }
     if let Some(rss) = peak_rss_mib() {

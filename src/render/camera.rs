@@ -59,14 +59,14 @@ impl Camera {
         }
     }
 
-    /// The smallest `t` an eye ray accepts: orthographic rays come from
-    /// infinity (the course's rule), perspective rays start at the eye.
     /// True when every eye ray leaves one point (the perspective camera's
     /// centre), which lets a structure walk neighbouring eye rays together.
     pub fn rays_share_origin(&self) -> bool {
         matches!(self.projection, Projection::Perspective { .. })
     }
 
+    /// The smallest `t` an eye ray accepts: orthographic rays come from
+    /// infinity (the course's rule), perspective rays start at the eye.
     pub fn tmin(&self) -> f32 {
         match self.projection {
             Projection::Orthographic { .. } => f32::NEG_INFINITY,
