@@ -3,32 +3,46 @@
 //! time), with plain scalar references for both and for other targets.
 //!
 //! Two forms:
-//! - the *octant* test for rays with no zero direction component whose
-//!   interval does not start behind the origin (nearly all): per axis the
-//!   ray enters through the near face, fixed per ray by the sign of the
-//!   direction. The octant is a const parameter, so each of the eight gets
-//!   its own traversal loop with the face rows as constants: a box costs one
-//!   subtract and one multiply per face and no min/max pairs. The far faces
-//!   are scaled by a reciprocal made larger by the rounding margin
-//!   ([`SlabRay::inv_far`]), so the widening costs nothing per box; that
-//!   widens only exits in front of the origin, which is all a ray with
-//!   `tmin >= 0` can meet. The entry and exit are combined as two-level
-//!   trees (`max(max(x, y), max(z, tmin))`): the node test is the critical
-//!   path of a traversal, each level of the chain a few cycles per node;
+//! - the *octant* test for rays with no zero direction component (and a
+//!   finite reciprocal) whose interval does not start behind the origin
+//!   (nearly all): per axis the ray enters through the near face, fixed per
+//!   ray by the sign of the direction. The octant is a const parameter, so
+//!   each of the eight gets its own traversal loop with the face rows as
+//!   constants: a box costs one subtract and one multiply per face and no
+//!   min/max pairs. The far faces are scaled by a reciprocal made larger by
+//!   the rounding margin ([`SlabRay::inv_far`]), so the widening costs
+//!   nothing per box; that widens only exits in front of the origin, which
+//!   is all a ray with `tmin >= 0` can meet. The entry and exit are combined
+//!   as two-level trees (`max(max(x, y), max(z, tmin))`): the node test is
+//!   the critical path of a traversal, each level of the chain a few cycles
+//!   per node. The trees and the final compare treat the floats' bits as
+//!   signed integers (as Embree's AVX2 kernels do: an integer max is one
+//!   cycle, a float max four). That orders
+//!   floats as floats when no operand is `-0` or NaN and the result is not
+//!   negative, which the form arranges: `tmin` below zero counts as `+0`
+//!   (see [`SlabRay::takes_octant_test`]), a reciprocal must be finite,
+//!   box planes and the origin hold no `-0` ([`Boxes::set`]), and each
+//!   face distance is computed with a positive factor (`(origin - face) *
+//!   |inv|` where the direction is negative, the same value as `(face -
+//!   origin) * inv`), so a face through the origin gives `+0`. The one
+//!   case left is an exit distance so small that it rounds to `-0` (a box
+//!   ending behind the origin by less than half the smallest subnormal),
+//!   which the integer compare rejects: the box is behind the ray;
 //! - the *general* test, for every other ray (a zero direction component,
 //!   or `tmin < 0` as orthographic eye rays have): a parallel axis is tested
 //!   as "is the origin inside the slab, faces included", never through
 //!   `0 * inf`, and the exit is widened by its own magnitude, which is right
 //!   for either sign.
 //!
-//! Both forms compute the same entry distances (`(face - origin) * inv_dir`;
-//! they can differ only where a subnormal direction component makes an
-//! infinite reciprocal and a face through the origin gives NaN). Within a
-//! form, every path (SSE, AVX, scalar)
-//! combines them with the same operations in the same order
-//! (`min(a, b) = if a < b { a } else { b }`, as `minps` computes it), so all
-//! return bit-identical results; the octant form accepts every box the
-//! general form accepts. A property test holds them to both.
+//! Both forms compute the same entry distances (`(face - origin) * inv_dir`),
+//! up to the sign of a zero, except that the octant form's entry is never
+//! below `+0`. Within a form, every path (SSE, AVX, scalar) combines them
+//! with the same operations in the same order (the general form's `min(a,
+//! b) = if a < b { a } else { b }`, as `minps` computes it; the octant
+//! form's integer `max` and `min`, for which the SSE2 path's float ones
+//! give the same results, see `sse::octant`), so all return bit-identical results;
+//! the octant form accepts every box the general form accepts. A property
+//! test holds them to both.
 //!
 //! Unused lanes hold the inverted box (+inf minima, -inf maxima), which
 //! every form rejects: the octant form gets an entry of +inf and an exit of
@@ -60,10 +74,12 @@ impl<const W: usize> Boxes<W> {
         ],
     };
 
+    /// Stores `-0` as `+0` (adding `+0` does that and changes no other
+    /// value): the octant test needs planes without `-0`.
     pub fn set(&mut self, lane: usize, min: Vec3, max: Vec3) {
         for a in 0..3 {
-            self.planes[a][lane] = min[a];
-            self.planes[3 + a][lane] = max[a];
+            self.planes[a][lane] = min[a] + 0.0;
+            self.planes[3 + a][lane] = max[a] + 0.0;
         }
     }
 }
@@ -110,10 +126,14 @@ impl SlabRay {
         self.is_oblique() && tmin > -f32::MIN_POSITIVE
     }
 
-    /// True when the octant test applies.
+    /// True when the octant test applies: no zero direction component, and
+    /// no component so small that its reciprocal (or the far face's
+    /// widened one) is infinite, where a face through the origin would
+    /// give `0 * inf = NaN`, which the integer compares do not order as a
+    /// float compare does. Those rays take the general test.
     #[inline(always)]
     pub fn is_oblique(&self) -> bool {
-        !(self.parallel[0] || self.parallel[1] || self.parallel[2])
+        !(self.parallel[0] || self.parallel[1] || self.parallel[2]) && self.inv_far.iter().all(|v| v.is_finite())
     }
 
     /// Direction sign bits, bit `a` set when negative along axis `a`: the
@@ -196,26 +216,85 @@ pub fn intersect_scalar<const W: usize>(b: &Boxes<W>, r: &SlabRay, tmin: f32, tm
     finish_scalar(near, far, inside)
 }
 
+/// `max` of two floats compared as signed integers (`vpmaxsd`).
+#[inline(always)]
+fn max_bits(a: f32, b: f32) -> f32 {
+    if (a.to_bits() as i32) > (b.to_bits() as i32) {
+        a
+    } else {
+        b
+    }
+}
+
+/// `min` of two floats compared as signed integers (`vpminsd`).
+#[inline(always)]
+fn min_bits(a: f32, b: f32) -> f32 {
+    if (a.to_bits() as i32) < (b.to_bits() as i32) {
+        a
+    } else {
+        b
+    }
+}
+
+/// The octant test's start of interval: `tmin`, or `+0` for any `tmin`
+/// not above zero (the form only takes intervals starting within a
+/// subnormal of zero or later).
+#[inline(always)]
+fn octant_tmin(tmin: f32) -> f32 {
+    if tmin > 0.0 { tmin } else { 0.0 }
+}
+
 /// The octant form of [`intersect_scalar`]; only for oblique rays.
 #[inline]
 pub fn intersect_octant_scalar<const W: usize>(b: &Boxes<W>, r: &SlabRay, tmin: f32, tmax: f32) -> ([f32; W], u32) {
-    let signs = r.octant();
+    octant_scalar(b, &OctantRay::new(r), r.octant(), tmin, tmax)
+}
+
+/// [`intersect_octant_scalar`] for a prepared ray of octant `signs`.
+#[inline]
+fn octant_scalar<const W: usize>(b: &Boxes<W>, test: &OctantRay, signs: u8, tmin: f32, tmax: f32) -> ([f32; W], u32) {
+    let tmin = octant_tmin(tmin);
     let tmax = widen_far(tmax);
     let mut near = [tmin; W];
     let mut mask = 0;
     for (lane, entry) in near.iter_mut().enumerate() {
         let t = |axis: usize, far: bool| {
             let plane = b.planes[face_row(signs, axis, far)][lane];
-            let inv = if far { r.inv_far[axis] } else { r.inv_dir[axis] };
-            (plane - r.origin[axis]) * inv
+            let scale = if far { test.far_scale[axis] } else { test.scale[axis] };
+            if signs & (1 << axis) != 0 {
+                (test.origin[axis] - plane) * scale
+            } else {
+                (plane - test.origin[axis]) * scale
+            }
         };
-        *entry = max_ps(max_ps(t(0, false), t(1, false)), max_ps(t(2, false), tmin));
-        let far = min_ps(min_ps(t(0, true), t(1, true)), min_ps(t(2, true), tmax));
-        if *entry <= far {
+        *entry = max_bits(max_bits(t(0, false), t(1, false)), max_bits(t(2, false), tmin));
+        let far = min_bits(min_bits(t(0, true), t(1, true)), min_bits(t(2, true), tmax));
+        if entry.to_bits() as i32 <= far.to_bits() as i32 {
             mask |= 1 << lane;
         }
     }
     (near, mask)
+}
+
+/// A ray as the octant form uses it: the origin without `-0`, and the
+/// reciprocals' magnitudes (the sign is the octant's, a constant of the
+/// loop).
+#[derive(Clone, Copy, Debug)]
+struct OctantRay {
+    origin: [f32; 3],
+    scale: [f32; 3],
+    far_scale: [f32; 3],
+}
+
+impl OctantRay {
+    #[inline(always)]
+    fn new(r: &SlabRay) -> Self {
+        OctantRay {
+            origin: r.origin.map(|o| o + 0.0),
+            scale: r.inv_dir.map(f32::abs),
+            far_scale: r.inv_far.map(f32::abs),
+        }
+    }
 }
 
 /// `t` widened by [`FAR_SLACK`] of its magnitude: the general test's exit.
@@ -226,7 +305,7 @@ fn widen_far(t: f32) -> f32 {
 
 #[cfg(target_arch = "x86_64")]
 mod sse {
-    use super::{Boxes, FAR_SLACK, face_row};
+    use super::{Boxes, FAR_SLACK, OctantRay, face_row};
     use std::arch::x86_64::*;
 
     #[inline(always)]
@@ -244,26 +323,30 @@ mod sse {
     }
 
     /// # Safety
-    /// SSE (the x86-64 baseline). Meaningful only for an oblique ray of
-    /// octant `S` (see [`super::SlabRay::takes_octant_test`]); `tmax`
-    /// already widened.
+    /// SSE2 (the x86-64 baseline). Meaningful only for an oblique ray of
+    /// octant `S` (see [`super::SlabRay::takes_octant_test`]); `tmin`
+    /// already clamped, `tmax` already widened.
     #[inline(always)]
-    pub unsafe fn octant<const S: u8>(
-        b: &Boxes<4>,
-        o: &[f32; 3],
-        inv: &[f32; 3],
-        inv_far: &[f32; 3],
-        tmin: f32,
-        tmax: f32,
-    ) -> ([f32; 4], u32) {
-        // SAFETY (caller): SSE; `Boxes` rows are 16-byte aligned.
+    pub unsafe fn octant<const S: u8>(b: &Boxes<4>, r: &OctantRay, tmin: f32, tmax: f32) -> ([f32; 4], u32) {
+        // SAFETY (caller): SSE2; `Boxes` rows are 16-byte aligned.
         unsafe {
             let ld = |row: usize| _mm_load_ps(b.planes[row].as_ptr());
             let t = |a: usize, far: bool| {
-                let inv = if far { inv_far[a] } else { inv[a] };
-                _mm_mul_ps(_mm_sub_ps(ld(face_row(S, a, far)), _mm_set1_ps(o[a])), _mm_set1_ps(inv))
+                let scale = _mm_set1_ps(if far { r.far_scale[a] } else { r.scale[a] });
+                let (plane, o) = (ld(face_row(S, a, far)), _mm_set1_ps(r.origin[a]));
+                if S & (1 << a) != 0 {
+                    _mm_mul_ps(_mm_sub_ps(o, plane), scale)
+                } else {
+                    _mm_mul_ps(_mm_sub_ps(plane, o), scale)
+                }
             };
-            // The scalar reference's trees.
+            // SSE2 has no 32-bit integer max or min (a compare and a select
+            // would take four operations each), but the float ones give the
+            // same verdict and entry. The entry tree ends in `tmin >= +0`,
+            // so its result is that or a larger operand, as the integer
+            // tree's is (`-0` loses in both). The exit tree's result can
+            // differ only when it is below `+0` or `-0`, which the integer
+            // compare rejects either way.
             let near = _mm_max_ps(
                 _mm_max_ps(t(0, false), t(1, false)),
                 _mm_max_ps(t(2, false), _mm_set1_ps(tmin)),
@@ -272,7 +355,8 @@ mod sse {
                 _mm_min_ps(t(0, true), t(1, true)),
                 _mm_min_ps(t(2, true), _mm_set1_ps(tmax)),
             );
-            let mask = _mm_movemask_ps(_mm_cmple_ps(near, far)) as u32;
+            let beyond = _mm_cmpgt_epi32(_mm_castps_si128(near), _mm_castps_si128(far));
+            let mask = !_mm_movemask_ps(_mm_castsi128_ps(beyond)) as u32 & 0xf;
             let mut out = [0f32; 4];
             _mm_storeu_ps(out.as_mut_ptr(), near);
             (out, mask)
@@ -318,7 +402,7 @@ mod sse {
 
 #[cfg(target_arch = "x86_64")]
 mod avx {
-    use super::{Boxes, FAR_SLACK, face_row};
+    use super::{Boxes, FAR_SLACK, OctantRay, face_row};
     use std::arch::x86_64::*;
 
     #[inline(always)]
@@ -336,37 +420,30 @@ mod avx {
     }
 
     /// # Safety
-    /// The CPU must have AVX. Meaningful only for an oblique ray of octant
-    /// `S` (see [`super::SlabRay::takes_octant_test`]); `tmax` already
-    /// widened.
+    /// The CPU must have AVX2. Meaningful only for an oblique ray of octant
+    /// `S` (see [`super::SlabRay::takes_octant_test`]); `tmin` already
+    /// clamped, `tmax` already widened.
     #[inline(always)]
-    pub unsafe fn octant<const S: u8>(
-        b: &Boxes<8>,
-        o: &[f32; 3],
-        inv: &[f32; 3],
-        inv_far: &[f32; 3],
-        tmin: f32,
-        tmax: f32,
-    ) -> ([f32; 8], u32) {
-        // SAFETY (caller): AVX; `Boxes` rows are 32-byte aligned.
+    pub unsafe fn octant<const S: u8>(b: &Boxes<8>, r: &OctantRay, tmin: f32, tmax: f32) -> ([f32; 8], u32) {
+        // SAFETY (caller): AVX2; `Boxes` rows are 32-byte aligned.
         unsafe {
             let ld = |row: usize| _mm256_load_ps(b.planes[row].as_ptr());
             let t = |a: usize, far: bool| {
-                let inv = if far { inv_far[a] } else { inv[a] };
-                _mm256_mul_ps(
-                    _mm256_sub_ps(ld(face_row(S, a, far)), _mm256_set1_ps(o[a])),
-                    _mm256_set1_ps(inv),
-                )
+                let scale = _mm256_set1_ps(if far { r.far_scale[a] } else { r.scale[a] });
+                let (plane, o) = (ld(face_row(S, a, far)), _mm256_set1_ps(r.origin[a]));
+                if S & (1 << a) != 0 {
+                    _mm256_mul_ps(_mm256_sub_ps(o, plane), scale)
+                } else {
+                    _mm256_mul_ps(_mm256_sub_ps(plane, o), scale)
+                }
             };
-            let near = _mm256_max_ps(
-                _mm256_max_ps(t(0, false), t(1, false)),
-                _mm256_max_ps(t(2, false), _mm256_set1_ps(tmin)),
-            );
-            let far = _mm256_min_ps(
-                _mm256_min_ps(t(0, true), t(1, true)),
-                _mm256_min_ps(t(2, true), _mm256_set1_ps(tmax)),
-            );
-            let mask = _mm256_movemask_ps(_mm256_cmp_ps::<_CMP_LE_OQ>(near, far)) as u32;
+            let bits = |a: __m256| _mm256_castps_si256(a);
+            let max = |a: __m256, b: __m256| _mm256_castsi256_ps(_mm256_max_epi32(bits(a), bits(b)));
+            let min = |a: __m256, b: __m256| _mm256_castsi256_ps(_mm256_min_epi32(bits(a), bits(b)));
+            let near = max(max(t(0, false), t(1, false)), max(t(2, false), _mm256_set1_ps(tmin)));
+            let far = min(min(t(0, true), t(1, true)), min(t(2, true), _mm256_set1_ps(tmax)));
+            let beyond = _mm256_castsi256_ps(_mm256_cmpgt_epi32(bits(near), bits(far)));
+            let mask = !_mm256_movemask_ps(beyond) as u32 & 0xff;
             let mut out = [0f32; 8];
             _mm256_storeu_ps(out.as_mut_ptr(), near);
             (out, mask)
@@ -430,9 +507,7 @@ pub trait BoxTest<const W: usize>: Copy {
 /// (see [`SlabRay::octant`]).
 #[derive(Clone, Copy, Debug)]
 pub struct OctantTest<const SIGNS: u8> {
-    origin: [f32; 3],
-    inv_dir: [f32; 3],
-    inv_far: [f32; 3],
+    ray: OctantRay,
 }
 
 impl<const SIGNS: u8> OctantTest<SIGNS> {
@@ -442,11 +517,7 @@ impl<const SIGNS: u8> OctantTest<SIGNS> {
     pub fn new(r: &SlabRay) -> Self {
         // A wrong octant gives wrong answers, never unsafety.
         debug_assert!(r.is_oblique() && r.octant() == SIGNS, "octant test for the wrong ray");
-        OctantTest {
-            origin: r.origin,
-            inv_dir: r.inv_dir,
-            inv_far: r.inv_far,
-        }
+        OctantTest { ray: OctantRay::new(r) }
     }
 }
 
@@ -455,18 +526,12 @@ impl<const SIGNS: u8> BoxTest<4> for OctantTest<SIGNS> {
     fn test(&self, b: &Boxes<4>, tmin: f32, tmax: f32) -> ([f32; 4], u32) {
         #[cfg(target_arch = "x86_64")]
         {
-            // SAFETY: SSE baseline.
-            unsafe { sse::octant::<SIGNS>(b, &self.origin, &self.inv_dir, &self.inv_far, tmin, widen_far(tmax)) }
+            // SAFETY: SSE2 baseline.
+            unsafe { sse::octant::<SIGNS>(b, &self.ray, octant_tmin(tmin), widen_far(tmax)) }
         }
         #[cfg(not(target_arch = "x86_64"))]
         {
-            let r = SlabRay {
-                origin: self.origin,
-                inv_dir: self.inv_dir,
-                inv_far: self.inv_far,
-                parallel: [false; 3],
-            };
-            intersect_octant_scalar(b, &r, tmin, tmax)
+            octant_scalar(b, &self.ray, SIGNS, tmin, tmax)
         }
     }
 
@@ -531,10 +596,7 @@ impl<const SIGNS: u8> BoxTest<8> for Avx2<OctantTest<SIGNS>> {
     #[inline(always)]
     fn test(&self, b: &Boxes<8>, tmin: f32, tmax: f32) -> ([f32; 8], u32) {
         // SAFETY: `Avx2::new`'s promise.
-        unsafe {
-            let t = &self.0;
-            avx::octant::<SIGNS>(b, &t.origin, &t.inv_dir, &t.inv_far, tmin, widen_far(tmax))
-        }
+        unsafe { avx::octant::<SIGNS>(b, &self.0.ray, octant_tmin(tmin), widen_far(tmax)) }
     }
 
     #[inline(always)]
@@ -661,7 +723,8 @@ mod tests {
     /// scalar, agree bit for bit on every lane. The general form rejects
     /// filler lanes for every ray. Where the octant form applies, it
     /// rejects filler lanes too and accepts every box the general form
-    /// accepts, with the same entry distance.
+    /// accepts, with the same entry distance (where that is above zero;
+    /// `+0` otherwise).
     fn forms_agree<const W: usize>(
         b: &Boxes<W>,
         r: &SlabRay,
@@ -679,7 +742,10 @@ mod tests {
                 0,
                 "the octant form misses a box the general form meets"
             );
-            same(general, (octant.0, general.1))?;
+            // The octant form starts at `+0` where the general form starts
+            // below it, and has no `-0`.
+            let from_zero = general.0.map(|t| if t > 0.0 { t } else { 0.0 });
+            same((from_zero, general.1), (octant.0, general.1))?;
             for &f in simd {
                 same(octant, f)?;
             }
@@ -789,6 +855,51 @@ mod tests {
                 }
                 for (form, m) in masks.iter().enumerate() {
                     prop_assert_eq!(m & 1, 1, "form {} culls the box (tmax {})", form, tmax);
+                }
+            }
+        }
+    }
+
+    /// A ray that leaves a box at its origin (`t = 0`, the face through the
+    /// origin, either zero sign on the face and on the origin, either
+    /// direction) touches it, and every form says so over `[0, inf]` and
+    /// over the bench's `[-subnormal, inf]`: the integer compares of the
+    /// octant form would reject a `-0` exit.
+    #[test]
+    fn a_box_left_at_the_origin_is_met_by_every_form() {
+        for (face, origin, negative) in [
+            (0.0, 0.0, true),
+            (-0.0, 0.0, true),
+            (0.0, -0.0, false),
+            (-0.0, -0.0, false),
+        ] {
+            // Leaving through the far face: the minimum going -x, the maximum going +x.
+            let (lo, hi) = if negative { (face, 1.0) } else { (-1.0, face) };
+            let mut b4 = Boxes4::EMPTY;
+            b4.set(2, Vec3::new(lo, -1.0, -1.0), Vec3::new(hi, 1.0, 1.0));
+            let mut b8 = Boxes8::EMPTY;
+            b8.set(5, Vec3::new(lo, -1.0, -1.0), Vec3::new(hi, 1.0, 1.0));
+            let dx = if negative { -1.0 } else { 1.0 };
+            let r = SlabRay::new(Vec3::new(origin, 0.25, 0.5), Vec3::new(dx, 0.3, -0.2));
+            for tmin in [0.0, -f32::from_bits(1)] {
+                assert!(r.takes_octant_test(tmin));
+                let mut masks = vec![
+                    intersect_scalar(&b4, &r, tmin, f32::INFINITY).1,
+                    intersect_octant_scalar(&b4, &r, tmin, f32::INFINITY).1,
+                    intersect_octant_scalar(&b8, &r, tmin, f32::INFINITY).1 >> 3,
+                ];
+                with_box_test!(r, tmin, |t| masks.push(t.test(&b4, tmin, f32::INFINITY).1));
+                #[cfg(target_arch = "x86_64")]
+                if std::arch::is_x86_feature_detected!("avx2") {
+                    // SAFETY: AVX2 detected.
+                    with_box_test!(r, tmin, |t| masks
+                        .push(unsafe { Avx2::new(t) }.test(&b8, tmin, f32::INFINITY).1 >> 3));
+                }
+                for (form, m) in masks.iter().enumerate() {
+                    assert_eq!(
+                        *m, 0b100,
+                        "form {form}: face {face:?}, origin {origin:?}, tmin {tmin:?}"
+                    );
                 }
             }
         }
