@@ -27,7 +27,8 @@
 //!   origin) * inv`), so a face through the origin gives `+0`. The one
 //!   case left is an exit distance so small that it rounds to `-0` (a box
 //!   ending behind the origin by less than half the smallest subnormal),
-//!   which the integer compare rejects: the box is behind the ray;
+//!   which the integer compare rejects (the box is behind the ray), and
+//!   the SSE2 path may accept (see `sse::octant`);
 //! - the *general* test, for every other ray (a zero direction component,
 //!   or `tmin < 0` as orthographic eye rays have): a parallel axis is tested
 //!   as "is the origin inside the slab, faces included", never through
@@ -40,7 +41,8 @@
 //! with the same operations in the same order (the general form's `min(a,
 //! b) = if a < b { a } else { b }`, as `minps` computes it; the octant
 //! form's integer `max` and `min`, for which the SSE2 path's float ones
-//! give the same results, see `sse::octant`), so all return bit-identical results;
+//! give the same results but in the one case above, see `sse::octant`), so
+//! all return bit-identical results;
 //! the octant form accepts every box the general form accepts. A property
 //! test holds them to both.
 //!
@@ -344,9 +346,12 @@ mod sse {
             // would take four operations each), but the float ones give the
             // same verdict and entry. The entry tree ends in `tmin >= +0`,
             // so its result is that or a larger operand, as the integer
-            // tree's is (`-0` loses in both). The exit tree's result can
-            // differ only when it is below `+0` or `-0`, which the integer
-            // compare rejects either way.
+            // tree's is (`-0` loses in both). The exit trees differ only
+            // where an operand is negative or `-0`, and then both results
+            // are, and the integer compare rejects them; except that
+            // `minps` may return `+0` for a pair `-0`, `+0`: an exit that
+            // underflowed to `-0` (the module's one case left) beside an
+            // exit of exactly `+0`, where this path accepts the box.
             let near = _mm_max_ps(
                 _mm_max_ps(t(0, false), t(1, false)),
                 _mm_max_ps(t(2, false), _mm_set1_ps(tmin)),
