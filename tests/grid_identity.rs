@@ -178,7 +178,7 @@ fn room(s: f32) -> Vec<Prim> {
 
 fn check_scene(prims: &[Prim], cells: [u32; 3], rays: &[(Ray, f32)]) -> Result<(), TestCaseError> {
     let world = build_world(prims);
-    let grids: [Box<dyn Accelerator>; 8] = [
+    let grids: [Box<dyn Accelerator>; 9] = [
         Box::new(Grid::build(&world, cells).unwrap()),
         Box::new(Grid::build(&world, cells).unwrap().with_mailbox()),
         Box::new(Grid::build_nested(&world, GridSpec::Cells(cells), &EAGER_NESTING).unwrap()),
@@ -190,6 +190,7 @@ fn check_scene(prims: &[Prim], cells: [u32; 3], rays: &[(Ray, f32)]) -> Result<(
         Box::new(Grid::build_nested(&world, GridSpec::Auto, &NestPolicy::DEFAULT).unwrap()),
         Box::new(Grid::build(&world, auto_resolution(&world)).unwrap()),
         Box::new(Bvh::build(&world)),
+        Box::new(Bvh::build(&world).avx2_only()),
         Box::new(Bvh::build_four_wide(&world)),
     ];
     for grid in &grids {
@@ -367,8 +368,9 @@ fn identity_for_line(words: &[String], assignment: u32) -> (usize, usize) {
             words.join(" ")
         );
     }
-    let others: [(&str, Box<dyn Accelerator>); 5] = [
+    let others: [(&str, Box<dyn Accelerator>); 6] = [
         ("the BVH", Box::new(Bvh::build(&scene.world))),
+        ("the BVH's AVX2 code", Box::new(Bvh::build(&scene.world).avx2_only())),
         ("the 4-wide BVH", Box::new(Bvh::build_four_wide(&scene.world))),
         (
             "the nested grid (eager)",

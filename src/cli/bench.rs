@@ -377,7 +377,8 @@ pub fn run_bench(words: &[String]) -> Result<()> {
                 g.large_count()
             )
         }
-        _ => String::new(),
+        Built::Bvh(b) => format!(" kernel={}", b.kernel()),
+        Built::Linear(_) => String::new(),
     };
     println!(
         "build accel={}{cells} threads=1 wall_ms_best={wall:.2} cpu_ms_best={cpu:.2} structure_bytes_per_triangle={:.1} \
