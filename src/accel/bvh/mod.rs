@@ -539,6 +539,7 @@ impl Bvh {
     /// The same BVH traced by the AVX2 copy of the 8-wide traversals even
     /// where the CPU has AVX-512 (tests compare the two); a 4-wide BVH
     /// unchanged.
+    #[cfg_attr(not(target_arch = "x86_64"), allow(unused_mut))]
     pub fn avx2_only(mut self) -> Bvh {
         #[cfg(target_arch = "x86_64")]
         if let Nodes::Eight(_, wide) = &mut self.nodes {
