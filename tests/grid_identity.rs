@@ -178,6 +178,7 @@ fn room(s: f32) -> Vec<Prim> {
 
 fn check_scene(prims: &[Prim], cells: [u32; 3], rays: &[(Ray, f32)]) -> Result<(), TestCaseError> {
     let world = build_world(prims);
+    let bvh = Bvh::build(&world);
     let grids: [Box<dyn Accelerator>; 9] = [
         Box::new(Grid::build(&world, cells).unwrap()),
         Box::new(Grid::build(&world, cells).unwrap().with_mailbox()),
@@ -189,8 +190,8 @@ fn check_scene(prims: &[Prim], cells: [u32; 3], rays: &[(Ray, f32)]) -> Result<(
         ),
         Box::new(Grid::build_nested(&world, GridSpec::Auto, &NestPolicy::DEFAULT).unwrap()),
         Box::new(Grid::build(&world, auto_resolution(&world)).unwrap()),
-        Box::new(Bvh::build(&world)),
-        Box::new(Bvh::build(&world).avx2_only()),
+        Box::new(bvh.clone().avx2_only()),
+        Box::new(bvh),
         Box::new(Bvh::build_four_wide(&world)),
     ];
     for grid in &grids {
@@ -368,9 +369,10 @@ fn identity_for_line(words: &[String], assignment: u32) -> (usize, usize) {
             words.join(" ")
         );
     }
+    let bvh = Bvh::build(&scene.world);
     let others: [(&str, Box<dyn Accelerator>); 6] = [
-        ("the BVH", Box::new(Bvh::build(&scene.world))),
-        ("the BVH's AVX2 code", Box::new(Bvh::build(&scene.world).avx2_only())),
+        ("the BVH's AVX2 code", Box::new(bvh.clone().avx2_only())),
+        ("the BVH", Box::new(bvh)),
         ("the 4-wide BVH", Box::new(Bvh::build_four_wide(&scene.world))),
         (
             "the nested grid (eager)",
