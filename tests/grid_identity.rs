@@ -179,8 +179,9 @@ fn room(s: f32) -> Vec<Prim> {
 fn check_scene(prims: &[Prim], cells: [u32; 3], rays: &[(Ray, f32)]) -> Result<(), TestCaseError> {
     let world = build_world(prims);
     let bvh = Bvh::build(&world);
-    let grids: [Box<dyn Accelerator>; 9] = [
+    let grids: [Box<dyn Accelerator>; 11] = [
         Box::new(Grid::build(&world, cells).unwrap()),
+        Box::new(Grid::build(&world, cells).unwrap().baseline_only()),
         Box::new(Grid::build(&world, cells).unwrap().with_mailbox()),
         Box::new(Grid::build_nested(&world, GridSpec::Cells(cells), &EAGER_NESTING).unwrap()),
         Box::new(
@@ -189,6 +190,11 @@ fn check_scene(prims: &[Prim], cells: [u32; 3], rays: &[(Ray, f32)]) -> Result<(
                 .with_mailbox(),
         ),
         Box::new(Grid::build_nested(&world, GridSpec::Auto, &NestPolicy::DEFAULT).unwrap()),
+        Box::new(
+            Grid::build_nested(&world, GridSpec::Cells(cells), &EAGER_NESTING)
+                .unwrap()
+                .baseline_only(),
+        ),
         Box::new(Grid::build(&world, auto_resolution(&world)).unwrap()),
         Box::new(bvh.clone().avx2_only()),
         Box::new(bvh),
@@ -370,7 +376,7 @@ fn identity_for_line(words: &[String], assignment: u32) -> (usize, usize) {
         );
     }
     let bvh = Bvh::build(&scene.world);
-    let others: [(&str, Box<dyn Accelerator>); 6] = [
+    let others: [(&str, Box<dyn Accelerator>); 8] = [
         ("the BVH's AVX2 code", Box::new(bvh.clone().avx2_only())),
         ("the BVH", Box::new(bvh)),
         ("the 4-wide BVH", Box::new(Bvh::build_four_wide(&scene.world))),
@@ -381,6 +387,22 @@ fn identity_for_line(words: &[String], assignment: u32) -> (usize, usize) {
         (
             "the nested auto grid",
             Box::new(Grid::build_nested(&scene.world, GridSpec::Auto, &NestPolicy::DEFAULT).unwrap()),
+        ),
+        (
+            "the nested auto grid's baseline code",
+            Box::new(
+                Grid::build_nested(&scene.world, GridSpec::Auto, &NestPolicy::DEFAULT)
+                    .unwrap()
+                    .baseline_only(),
+            ),
+        ),
+        (
+            "the auto grid's baseline code",
+            Box::new(
+                Grid::build(&scene.world, auto_resolution(&scene.world))
+                    .unwrap()
+                    .baseline_only(),
+            ),
         ),
         (
             "the mailboxed auto grid",

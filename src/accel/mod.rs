@@ -17,6 +17,15 @@ use crate::geometry::Ray;
 use crate::stats::RayStats;
 use crate::world::{Hit, World};
 
+/// Whether the CPU runs the AVX-512 copies of the hot loops (F and VL: the
+/// 256-bit operations in EVEX encoding, with 32 vector registers).
+#[cfg(target_arch = "x86_64")]
+pub(crate) fn cpu_has_avx512() -> bool {
+    std::arch::is_x86_feature_detected!("avx2")
+        && std::arch::is_x86_feature_detected!("avx512f")
+        && std::arch::is_x86_feature_detected!("avx512vl")
+}
+
 pub trait Accelerator: Sync {
     /// Closest hit with `tmin < t < tmax`.
     fn intersect(&self, world: &World, ray: &Ray, tmin: f32, tmax: f32, stats: &mut RayStats) -> Option<Hit>;

@@ -369,12 +369,13 @@ pub fn run_bench(words: &[String]) -> Result<()> {
         Built::Grid(g) => {
             let c = g.geometry().cells;
             format!(
-                " cells={}x{}x{} child_grids={} large_prims={}",
+                " cells={}x{}x{} child_grids={} large_prims={} kernel={}",
                 c[0],
                 c[1],
                 c[2],
                 g.child_count(),
-                g.large_count()
+                g.large_count(),
+                g.kernel()
             )
         }
         Built::Bvh(b) => format!(" kernel={}", b.kernel()),

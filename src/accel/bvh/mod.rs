@@ -525,10 +525,15 @@ impl Bvh {
         #[cfg(target_arch = "x86_64")]
         if std::arch::is_x86_feature_detected!("avx2") {
             let (nodes, prims, tri4) = Self::build_nodes::<8>(world);
-            let avx512 =
-                std::arch::is_x86_feature_detected!("avx512f") && std::arch::is_x86_feature_detected!("avx512vl");
             return Bvh {
-                nodes: Nodes::Eight(nodes, if avx512 { Wide::Avx512 } else { Wide::Avx2 }),
+                nodes: Nodes::Eight(
+                    nodes,
+                    if super::cpu_has_avx512() {
+                        Wide::Avx512
+                    } else {
+                        Wide::Avx2
+                    },
+                ),
                 prims,
                 tri4,
             };

@@ -30,7 +30,7 @@ mod walk;
 
 use large::LargePrims;
 pub use packed::NestPolicy;
-use packed::{CellRay, Level};
+use packed::{CellRay, Level, WalkCode};
 
 pub use walk::{CellStep, GridGeometry, GridWalk};
 
@@ -287,6 +287,22 @@ impl Grid {
     /// Primitives kept out of the cells and tested once per ray.
     pub fn large_count(&self) -> usize {
         self.large.len()
+    }
+
+    /// The same grid walked by the baseline copy of the cell walks even
+    /// where the CPU runs the AVX-512 one (tests compare the two).
+    pub fn baseline_only(mut self) -> Self {
+        self.level.set_code(WalkCode::Baseline);
+        self
+    }
+
+    /// Which copy of the cell walks runs: `sse` (the baseline) or `avx512`.
+    pub fn kernel(&self) -> &'static str {
+        match self.level.code() {
+            WalkCode::Baseline => "sse",
+            #[cfg(target_arch = "x86_64")]
+            WalkCode::Avx512 => "avx512",
+        }
     }
 
     /// Tests primitive references with a mailbox, each primitive once per

@@ -87,6 +87,34 @@ impl<'a> CellRay<'a> {
     }
 }
 
+/// Which compiled copy of the cell walks ([`Level::closest`],
+/// [`Level::any`]) a level runs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum WalkCode {
+    /// The x86-64 baseline (SSE2), which runs everywhere.
+    Baseline,
+    /// The same code compiled for AVX-512 F and VL, chosen where the CPU
+    /// has it: the same SSE arithmetic in EVEX encoding, so the same bits,
+    /// but with 32 vector registers the walk's state, the ray's splatted
+    /// rows and the box-test constants stay in registers across cells and
+    /// blocks instead of going to the stack. Interleaved best of four, one
+    /// thread: bounce rays 8 to 14% faster (bunny, sphere, terrain),
+    /// primary rays 1.5 to 7% slower.
+    #[cfg(target_arch = "x86_64")]
+    Avx512,
+}
+
+impl WalkCode {
+    /// The fastest copy this CPU runs.
+    fn detect() -> WalkCode {
+        #[cfg(target_arch = "x86_64")]
+        if crate::accel::cpu_has_avx512() {
+            return WalkCode::Avx512;
+        }
+        WalkCode::Baseline
+    }
+}
+
 /// When cells get child grids.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct NestPolicy {
@@ -149,8 +177,10 @@ pub struct Level {
     children: Vec<Level>,
     /// Bit per cell, set when the cell holds anything. Most cells of a mesh
     /// grid are empty, and this table (a bit per cell) stays in cache where
-    /// `cells` (12 bytes per cell) does not.
+    /// `cells` (16 bytes per cell) does not.
     occupied: Vec<u64>,
+    /// Which copy of the walks runs; the same at every level.
+    code: WalkCode,
 }
 
 /// The box a child level covers: where the cell's primitives overlap the
@@ -236,6 +266,7 @@ impl Level {
             others: Vec::new(),
             children: Vec::new(),
             occupied: vec![0; count.div_ceil(64)],
+            code: WalkCode::detect(),
         };
         for c in 0..count {
             let list = &refs[cell_start[c] as usize..cell_start[c + 1] as usize];
@@ -329,6 +360,25 @@ impl Level {
             + self.children.iter().map(Level::memory_bytes).sum::<usize>()
     }
 
+    /// Which copy of the walks runs.
+    pub fn code(&self) -> WalkCode {
+        self.code
+    }
+
+    /// Makes this level and its children run `code` (tests compare the
+    /// copies); `code` must be one the CPU runs, as [`WalkCode::Baseline`]
+    /// always is.
+    pub fn set_code(&mut self, code: WalkCode) {
+        assert!(
+            code == WalkCode::Baseline || code == WalkCode::detect(),
+            "{code:?} does not run here"
+        );
+        self.code = code;
+        for child in &mut self.children {
+            child.set_code(code);
+        }
+    }
+
     /// Child levels at every depth.
     pub fn child_count(&self) -> usize {
         self.children.len() + self.children.iter().map(Level::child_count).sum::<usize>()
@@ -365,7 +415,14 @@ impl Level {
     ) -> bool {
         let (first, end) = (here.block as usize, next.block as usize);
         if end - first < BOXED_BLOCKS {
-            return (first..end).any(visit);
+            // A plain loop: `Iterator::any` stayed out of line, a call per
+            // cell, compiled for the baseline in the AVX-512 copy too.
+            for b in first..end {
+                if visit(b) {
+                    return true;
+                }
+            }
+            return false;
         }
         let groups = &self.block_boxes[here.boxes as usize..next.boxes as usize];
         for (g, boxes) in groups.iter().enumerate() {
@@ -394,26 +451,83 @@ impl Level {
         counts: &mut [u64; 2],
         stats: &mut RayStats,
     ) {
-        self.geometry
-            .walk_cells(r.ray, &r.slab.inv_dir, tmin, *t_best, |c, t_exit| {
-                counts[0] += 1;
+        #[cfg(target_arch = "x86_64")]
+        if self.code == WalkCode::Avx512 {
+            // SAFETY: a level runs this copy only where the CPU has its
+            // features (`WalkCode::detect`, `set_code`).
+            return unsafe { self.closest_avx512(world, r, tmin, t_best, best, counts, stats) };
+        }
+        self.closest_walk(world, r, tmin, t_best, best, counts, stats);
+    }
+
+    /// # Safety
+    /// The CPU must have AVX2, AVX-512 F and AVX-512 VL.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,avx512f,avx512vl")]
+    #[allow(clippy::too_many_arguments)]
+    unsafe fn closest_avx512(
+        &self,
+        world: &World,
+        r: &CellRay,
+        tmin: f32,
+        t_best: &mut f32,
+        best: &mut Option<Hit>,
+        counts: &mut [u64; 2],
+        stats: &mut RayStats,
+    ) {
+        self.closest_walk(world, r, tmin, t_best, best, counts, stats);
+    }
+
+    /// The walk [`Level::closest`] runs, inlined into each copy, closures
+    /// and all (a closure left out of line is shared by the copies and
+    /// compiled for the baseline).
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    fn closest_walk(
+        &self,
+        world: &World,
+        r: &CellRay,
+        tmin: f32,
+        t_best: &mut f32,
+        best: &mut Option<Hit>,
+        counts: &mut [u64; 2],
+        stats: &mut RayStats,
+    ) {
+        // The walk's counters and best distance are locals, which stay in
+        // registers: through the references every cell read and wrote
+        // memory. A child level gets its own copy of the distance, so this
+        // one's address never escapes.
+        let (mut cells, mut tests) = (0u64, 0u64);
+        let mut t_near = *t_best;
+        self.geometry.walk_cells(
+            r.ray,
+            &r.slab.inv_dir,
+            tmin,
+            *t_best,
+            #[inline(always)]
+            |c, t_exit| {
+                cells += 1;
                 if !self.is_occupied(c) {
-                    return *t_best <= t_exit;
+                    return t_near <= t_exit;
                 }
                 let (here, next) = (self.cells[c], self.cells[c + 1]);
                 if here.child != NO_CHILD {
-                    self.children[here.child as usize].closest(world, r, tmin, t_best, best, counts, stats);
+                    let mut t_child = t_near;
+                    self.children[here.child as usize].closest(world, r, tmin, &mut t_child, best, counts, stats);
+                    t_near = t_child;
                 }
                 let end = next.block as usize;
-                let t_cur = std::cell::Cell::new(*t_best);
+                let t_cur = std::cell::Cell::new(t_near);
                 self.for_blocks_met(
                     here,
                     next,
                     r,
                     tmin,
+                    #[inline(always)]
                     || t_cur.get(),
+                    #[inline(always)]
                     |b| {
-                        counts[1] += self.lanes_of(b, end);
+                        tests += self.lanes_of(b, end);
                         if let Some((lane, t)) = self.blocks[b].nearest(&r.ray4, tmin, t_cur.get()) {
                             t_cur.set(t);
                             *best = Some(Hit {
@@ -424,19 +538,22 @@ impl Level {
                         false
                     },
                 );
-                *t_best = t_cur.get();
+                t_near = t_cur.get();
                 for &p in &self.others[here.other as usize..next.other as usize] {
-                    if let Some(t) = world.intersect_prim(p, r.ray, tmin, *t_best, stats) {
-                        *t_best = t;
+                    if let Some(t) = world.intersect_prim(p, r.ray, tmin, t_near, stats) {
+                        t_near = t;
                         *best = Some(Hit { t, prim: p });
                     }
                 }
-                *t_best <= t_exit
-            });
+                t_near <= t_exit
+            },
+        );
+        *t_best = t_near;
+        counts[0] += cells;
+        counts[1] += tests;
     }
 
     /// Whether anything in this level is hit in `(tmin, tmax)`.
-    #[allow(clippy::too_many_arguments)]
     pub fn any(
         &self,
         world: &World,
@@ -446,33 +563,82 @@ impl Level {
         counts: &mut [u64; 2],
         stats: &mut RayStats,
     ) -> bool {
+        #[cfg(target_arch = "x86_64")]
+        if self.code == WalkCode::Avx512 {
+            // SAFETY: as in `closest`.
+            return unsafe { self.any_avx512(world, r, tmin, tmax, counts, stats) };
+        }
+        self.any_walk(world, r, tmin, tmax, counts, stats)
+    }
+
+    /// # Safety
+    /// The CPU must have AVX2, AVX-512 F and AVX-512 VL.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,avx512f,avx512vl")]
+    unsafe fn any_avx512(
+        &self,
+        world: &World,
+        r: &CellRay,
+        tmin: f32,
+        tmax: f32,
+        counts: &mut [u64; 2],
+        stats: &mut RayStats,
+    ) -> bool {
+        self.any_walk(world, r, tmin, tmax, counts, stats)
+    }
+
+    /// The walk [`Level::any`] runs (inlined as `closest_walk` is).
+    #[inline(always)]
+    fn any_walk(
+        &self,
+        world: &World,
+        r: &CellRay,
+        tmin: f32,
+        tmax: f32,
+        counts: &mut [u64; 2],
+        stats: &mut RayStats,
+    ) -> bool {
+        // Local counters, as in `closest_walk`.
+        let (mut cells, mut tests) = (0u64, 0u64);
         let mut hit = false;
-        self.geometry.walk_cells(r.ray, &r.slab.inv_dir, tmin, tmax, |c, _| {
-            counts[0] += 1;
-            if !self.is_occupied(c) {
-                return false;
-            }
-            let (here, next) = (self.cells[c], self.cells[c + 1]);
-            if here.child != NO_CHILD && self.children[here.child as usize].any(world, r, tmin, tmax, counts, stats) {
-                hit = true;
-                return true;
-            }
-            let end = next.block as usize;
-            hit = self.for_blocks_met(
-                here,
-                next,
-                r,
-                tmin,
-                || tmax,
-                |b| {
-                    counts[1] += self.lanes_of(b, end);
-                    self.blocks[b].intersect(&r.ray4, tmin, tmax).1 != 0
-                },
-            ) || self.others[here.other as usize..next.other as usize]
-                .iter()
-                .any(|&p| world.intersect_prim(p, r.ray, tmin, tmax, stats).is_some());
-            hit
-        });
+        self.geometry.walk_cells(
+            r.ray,
+            &r.slab.inv_dir,
+            tmin,
+            tmax,
+            #[inline(always)]
+            |c, _| {
+                cells += 1;
+                if !self.is_occupied(c) {
+                    return false;
+                }
+                let (here, next) = (self.cells[c], self.cells[c + 1]);
+                if here.child != NO_CHILD && self.children[here.child as usize].any(world, r, tmin, tmax, counts, stats)
+                {
+                    hit = true;
+                    return true;
+                }
+                let end = next.block as usize;
+                hit = self.for_blocks_met(
+                    here,
+                    next,
+                    r,
+                    tmin,
+                    #[inline(always)]
+                    || tmax,
+                    #[inline(always)]
+                    |b| {
+                        tests += self.lanes_of(b, end);
+                        self.blocks[b].intersect(&r.ray4, tmin, tmax).1 != 0
+                    },
+                ) || self.others[here.other as usize..next.other as usize]
+                    .iter()
+                    .any(|&p| world.intersect_prim(p, r.ray, tmin, tmax, stats).is_some());
+                hit
+            },
+        );
+        counts[0] += cells;
+        counts[1] += tests;
         hit
     }
 }
