@@ -94,12 +94,12 @@ pub enum WalkCode {
     /// The x86-64 baseline (SSE2), which runs everywhere.
     Baseline,
     /// The same code compiled for AVX-512 F and VL, chosen where the CPU
-    /// has it: the same SSE arithmetic in EVEX encoding, so the same bits,
-    /// but with 32 vector registers the walk's state, the ray's splatted
-    /// rows and the box-test constants stay in registers across cells and
-    /// blocks instead of going to the stack. Interleaved best of four, one
-    /// thread: bounce rays 8 to 14% faster (bunny, sphere, terrain),
-    /// primary rays 1.5 to 7% slower.
+    /// has it: the same SSE arithmetic in VEX and EVEX encoding, so the
+    /// same bits. Five interleaved comparisons, one thread: bunny bounce
+    /// rays 10 to 19% faster, sphere bounce 4 to 8%, terrain bounce -7 to
+    /// +3% (noise), primary rays mostly 1 to 8% slower. A copy for AVX2
+    /// alone moved the same way, so it is the encoding and the schedule,
+    /// not the 32 registers; why primary rays lose is not known.
     #[cfg(target_arch = "x86_64")]
     Avx512,
 }
