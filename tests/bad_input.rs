@@ -219,3 +219,28 @@ fn unreadable_input_and_wrong_extension() {
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("gridtrace demo"));
 }
+
+/// A reader that stops early (`gridtrace bench ... | head -3`) closes the
+/// pipe; the binary ends quietly, by SIGPIPE as Unix tools do, instead of
+/// panicking in `println!`.
+#[cfg(unix)]
+#[test]
+fn a_closed_stdout_pipe_ends_the_process_quietly() {
+    use std::os::unix::process::ExitStatusExt;
+    let (reader, writer) = std::io::pipe().unwrap();
+    drop(reader);
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_gridtrace"))
+        .arg("--help")
+        .stdout(writer)
+        .stderr(std::process::Stdio::piped())
+        .output()
+        .expect("the gridtrace binary runs");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!stderr.contains("panicked"), "stderr:\n{stderr}");
+    assert_eq!(
+        out.status.signal(),
+        Some(libc::SIGPIPE),
+        "status {:?}, stderr:\n{stderr}",
+        out.status
+    );
+}
