@@ -631,9 +631,14 @@ impl Level {
                         tests += self.lanes_of(b, end);
                         self.blocks[b].intersect(&r.ray4, tmin, tmax).1 != 0
                     },
-                ) || self.others[here.other as usize..next.other as usize]
-                    .iter()
-                    .any(|&p| world.intersect_prim(p, r.ray, tmin, tmax, stats).is_some());
+                );
+                // A plain loop, as in `for_blocks_met`.
+                for &p in &self.others[here.other as usize..next.other as usize] {
+                    if hit {
+                        break;
+                    }
+                    hit = world.intersect_prim(p, r.ray, tmin, tmax, stats).is_some();
+                }
                 hit
             },
         );
