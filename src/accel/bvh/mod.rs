@@ -585,11 +585,14 @@ impl Bvh {
         (nodes, prims, tri4)
     }
 
-    /// Which traversal code runs: `sse-4` (4-wide nodes), `avx2-8` or
-    /// `avx512-8` (8-wide nodes, the AVX2 copy or the AVX-512 one).
+    /// Which traversal code runs: `sse-4` (4-wide nodes; `scalar-4` off
+    /// x86-64, where the box and triangle tests are the scalar ones),
+    /// `avx2-8` or `avx512-8` (8-wide nodes, the AVX2 copy or the AVX-512
+    /// one).
     pub fn kernel(&self) -> &'static str {
         match &self.nodes {
-            Nodes::Four(_) => "sse-4",
+            Nodes::Four(_) if cfg!(target_arch = "x86_64") => "sse-4",
+            Nodes::Four(_) => "scalar-4",
             #[cfg(target_arch = "x86_64")]
             Nodes::Eight(_, Wide::Avx2) => "avx2-8",
             #[cfg(target_arch = "x86_64")]

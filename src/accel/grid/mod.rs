@@ -296,10 +296,13 @@ impl Grid {
         self
     }
 
-    /// Which copy of the cell walks runs: `sse` (the baseline) or `avx512`.
+    /// Which copy of the cell walks runs: `sse` (the baseline; `scalar`
+    /// off x86-64, whose box and triangle tests are the scalar ones) or
+    /// `avx512`.
     pub fn kernel(&self) -> &'static str {
         match self.level.code() {
-            WalkCode::Baseline => "sse",
+            WalkCode::Baseline if cfg!(target_arch = "x86_64") => "sse",
+            WalkCode::Baseline => "scalar",
             #[cfg(target_arch = "x86_64")]
             WalkCode::Avx512 => "avx512",
         }

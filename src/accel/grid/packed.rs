@@ -91,7 +91,8 @@ impl<'a> CellRay<'a> {
 /// [`Level::any`]) a level runs.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum WalkCode {
-    /// The x86-64 baseline (SSE2), which runs everywhere.
+    /// The baseline (SSE2 on x86-64, scalar elsewhere), which runs on
+    /// every CPU of the target.
     Baseline,
     /// The same code compiled for AVX-512 F and VL, chosen where the CPU
     /// has it: the same SSE arithmetic in VEX and EVEX encoding, so the
