@@ -18,6 +18,7 @@ use simd::with_box_test;
 pub use simd::{
     BoxTest, Boxes, Boxes4, Boxes8, GeneralTest, OctantTest, SlabRay, intersect_octant_scalar, intersect_scalar,
 };
+use tri4::nearest_lane;
 pub use tri4::{Ray4, Tri4};
 
 use super::Accelerator;
@@ -124,6 +125,12 @@ pub(crate) fn origin_slack(ray: &Ray) -> f32 {
 #[inline(always)]
 pub(crate) fn widen(t: f32, origin_slack: f32) -> f32 {
     t + t.abs() * (32.0 * f32::EPSILON) + origin_slack
+}
+
+/// The lanes `0..n` of a test, as a mask.
+#[inline(always)]
+fn lanes_below(n: usize) -> u32 {
+    (1u32 << n) - 1
 }
 
 /// Blocks of four a leaf of `n` primitives takes.
@@ -581,7 +588,10 @@ impl Bvh {
             nodes.reserve(binary.len() / 2 + 1);
             collapse(&binary, root, &mut nodes, &mut leaves);
         }
-        let LeafWriter { prims, tri4, .. } = leaves;
+        let LeafWriter { prims, mut tri4, .. } = leaves;
+        // The partner of the last leaf's block when that leaf has one (see
+        // `block_pair`).
+        tri4.push(Tri4::default());
         (nodes, prims, tri4)
     }
 
@@ -608,6 +618,15 @@ impl Bvh {
         }
     }
 
+    /// Leaf block `first` and the block after it, which the 8-wide
+    /// traversal tests together: the leaf's second block, or (for a leaf
+    /// of up to four) the next leaf's first block or the empty block that
+    /// ends `tri4`, whose lanes the leaf's count masks off.
+    #[inline(always)]
+    fn block_pair(&self, first: usize) -> &[Tri4; 2] {
+        self.tri4[first..first + 2].try_into().expect("two blocks")
+    }
+
     /// Bytes the structure itself takes (nodes, leaf references, the
     /// triangle blocks).
     pub fn memory_bytes(&self) -> usize {
@@ -622,7 +641,7 @@ impl Bvh {
     /// Tests a leaf for a hit nearer than `*t_best`, updating it and `best`.
     #[inline(always)]
     #[allow(clippy::too_many_arguments)]
-    fn leaf_closest(
+    fn leaf_closest<const W: usize>(
         &self,
         world: &World,
         entry: u32,
@@ -634,6 +653,21 @@ impl Bvh {
         stats: &mut RayStats,
     ) {
         let (first, count) = leaf_range(entry);
+        #[cfg(target_arch = "x86_64")]
+        if W == 8 && entry & GENERIC_BIT == 0 {
+            stats.intersections += count as u64;
+            // SAFETY: 8-wide nodes are traced only by the AVX2 and AVX-512
+            // copies, on CPUs that have them.
+            let (t, mask) = unsafe { Tri4::intersect_two_avx(self.block_pair(first), ray, tmin, *t_best) };
+            if let Some((lane, t)) = nearest_lane(&t, mask & lanes_below(count)) {
+                *t_best = t;
+                *best = Some(Hit {
+                    t,
+                    prim: self.prims[4 * first + lane],
+                });
+            }
+            return;
+        }
         if entry & GENERIC_BIT == 0 {
             stats.intersections += count as u64;
             for b in first..first + blocks(count) {
@@ -658,7 +692,7 @@ impl Bvh {
     /// Whether a leaf has any hit in `(tmin, tmax)`.
     #[inline(always)]
     #[allow(clippy::too_many_arguments)]
-    fn leaf_any(
+    fn leaf_any<const W: usize>(
         &self,
         world: &World,
         entry: u32,
@@ -669,6 +703,19 @@ impl Bvh {
         stats: &mut RayStats,
     ) -> bool {
         let (first, count) = leaf_range(entry);
+        #[cfg(target_arch = "x86_64")]
+        if W == 8 && entry & GENERIC_BIT == 0 {
+            // SAFETY: as in `leaf_closest`.
+            let (_, mask) = unsafe { Tri4::intersect_two_avx(self.block_pair(first), ray, tmin, tmax) };
+            let mask = mask & lanes_below(count);
+            // The lanes a one-at-a-time loop would have tested.
+            stats.intersections += if mask != 0 {
+                mask.trailing_zeros() as u64 + 1
+            } else {
+                count as u64
+            };
+            return mask != 0;
+        }
         if entry & GENERIC_BIT == 0 {
             let hit = Tri4::first_hit(&self.tri4[first..first + blocks(count)], ray4, tmin, tmax);
             stats.intersections += hit.unwrap_or(count) as u64;
@@ -742,7 +789,7 @@ impl Bvh {
                     cur = node.child[first];
                     continue;
                 }
-            } else if self.leaf_any(world, cur, ray, &ray4, tmin, tmax, stats) {
+            } else if self.leaf_any::<W>(world, cur, ray, &ray4, tmin, tmax, stats) {
                 return true;
             }
             match stack.pop() {
@@ -845,7 +892,7 @@ impl<'r, const W: usize, T: BoxTest<W>> ClosestWalk<'r, W, T> {
             }
         } else {
             let before = self.t_best;
-            bvh.leaf_closest(
+            bvh.leaf_closest::<W>(
                 world,
                 cur,
                 self.ray,
