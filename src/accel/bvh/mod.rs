@@ -1,13 +1,14 @@
 //! A bounding volume hierarchy: binned SAH build, collapsed to 4-wide nodes
-//! laid out structure-of-arrays so one SIMD slab test checks all four child
-//! boxes, walked in near-to-far order with a fixed stack (no allocation per
-//! ray).
+//! (8-wide where the CPU has AVX2) laid out structure-of-arrays so one SIMD
+//! slab test checks all child boxes, walked in near-to-far order with a
+//! fixed stack (no allocation per ray).
 //!
 //! Leaves hold primitive references in leaf order, each leaf starting on a
 //! multiple of four; a leaf of triangles is also copied into [`Tri4`] blocks
-//! in that order, so its triangles are one or two SIMD tests on adjacent
-//! memory. Leaves holding any other shape are tested one primitive at a
-//! time through [`World::intersect_prim`].
+//! in that order, so its triangles are one or two SSE tests on adjacent
+//! memory (4-wide nodes) or one AVX test of both blocks (8-wide nodes).
+//! Leaves holding any other shape are tested one primitive at a time
+//! through [`World::intersect_prim`].
 
 mod simd;
 mod tri4;
@@ -146,7 +147,9 @@ pub struct Bvh {
     /// the lanes after it up to the next multiple of four are filler.
     prims: Vec<PrimRef>,
     /// `tri4[k]` holds the triangles among `prims[4 * k..4 * k + 4]` (in
-    /// triangle leaves; zero lanes elsewhere, which never hit).
+    /// triangle leaves; zero lanes elsewhere, which never hit), and one
+    /// empty block more at the end, so every leaf block has a successor
+    /// for [`Bvh::block_pair`].
     tri4: Vec<Tri4>,
 }
 
