@@ -1,5 +1,6 @@
 //! Micro-benchmarks of the hot kernels: one ray/triangle test, four at once
-//! (SSE block), one 4-wide and one 8-wide ray/box test (SIMD and scalar),
+//! (SSE block), eight at once (two blocks in one AVX test, as the 8-wide
+//! BVH's leaves), one 4-wide and one 8-wide ray/box test (SIMD and scalar),
 //! one 3DDDA step (the reference iterator and the tracer's walk).
 //!
 //! `cargo bench --bench kernels`. Wall times on this shared machine are
@@ -32,6 +33,22 @@ unsafe fn avx2_box_tests(
     acc
 }
 
+/// `n` two-block triangle tests in a function compiled with AVX, as the
+/// 8-wide BVH runs them.
+///
+/// # Safety
+/// The CPU must support AVX.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx")]
+unsafe fn avx_two_block_tests(pair: &[Tri4; 2], ray: &Ray, n: u64) -> u32 {
+    let mut acc = 0;
+    for _ in 0..n {
+        // SAFETY: the caller's promise.
+        acc ^= unsafe { Tri4::intersect_two_avx(black_box(pair), black_box(ray), 0.0, f32::INFINITY) }.1;
+    }
+    acc
+}
+
 fn kernels(c: &mut Criterion) {
     let tri = Triangle::new(
         Vec3::new(-1.0, -1.0, 0.0),
@@ -53,6 +70,18 @@ fn kernels(c: &mut Criterion) {
     c.bench_function("ray/4 triangles (SSE block, hit)", |b| {
         b.iter(|| black_box(&block).intersect(black_box(&hit4), 0.0, f32::INFINITY))
     });
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx") {
+        let pair = [block, block];
+        c.bench_function("ray/8 triangles (two blocks, one AVX test, hit)", |b| {
+            b.iter_custom(|iters| {
+                let start = std::time::Instant::now();
+                // SAFETY: AVX detected.
+                black_box(unsafe { avx_two_block_tests(&pair, &hit, iters) });
+                start.elapsed()
+            })
+        });
+    }
 
     fn diagonal_boxes<const W: usize>() -> Boxes<W> {
         let mut boxes = Boxes::<W>::EMPTY;
