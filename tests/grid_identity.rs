@@ -213,11 +213,12 @@ fn check_scene(prims: &[Prim], cells: [u32; 3], rays: &[(Ray, f32)]) -> Result<(
                 (None, None) => {}
                 (Some(e), Some(g)) => {
                     prop_assert_eq!(e.t, g.t, "t differs for {:?} (cells {:?})", ray, cells);
-                    // A different primitive is only acceptable as an exact tie.
+                    // A different primitive is only acceptable as an exact
+                    // tie: the one the grid names must itself be hit at t.
                     if e.prim != g.prim {
                         let mut s2 = RayStats::default();
-                        let t_other = world.intersect_prim(e.prim, ray, *tmin, f32::INFINITY, &mut s2);
-                        prop_assert_eq!(t_other, Some(g.t), "primitive differs without a tie");
+                        let t_named = world.intersect_prim(g.prim, ray, *tmin, f32::INFINITY, &mut s2);
+                        prop_assert_eq!(t_named, Some(g.t), "primitive differs without a tie");
                     }
                 }
                 _ => prop_assert!(
