@@ -44,7 +44,16 @@ unsafe fn avx_two_block_tests(pair: &[Tri4; 2], ray: &Ray, n: u64) -> u32 {
     let mut acc = 0;
     for _ in 0..n {
         // SAFETY: the caller's promise.
-        acc ^= unsafe { Tri4::intersect_two_avx(black_box(pair), black_box(ray), 0.0, f32::INFINITY) }.1;
+        acc ^= unsafe {
+            Tri4::intersect_two_avx(
+                black_box(&pair[0]),
+                black_box(&pair[1]),
+                black_box(ray),
+                0.0,
+                f32::INFINITY,
+            )
+        }
+        .1;
     }
     acc
 }

@@ -19,7 +19,7 @@ use simd::with_box_test;
 pub use simd::{
     BoxTest, Boxes, Boxes4, Boxes8, GeneralTest, OctantTest, SlabRay, intersect_octant_scalar, intersect_scalar,
 };
-use tri4::nearest_lane;
+pub(crate) use tri4::nearest_lane;
 pub use tri4::{Ray4, Tri4};
 
 use super::Accelerator;
@@ -661,7 +661,8 @@ impl Bvh {
             stats.intersections += count as u64;
             // SAFETY: 8-wide nodes are traced only by the AVX2 and AVX-512
             // copies, on CPUs that have them.
-            let (t, mask) = unsafe { Tri4::intersect_two_avx(self.block_pair(first), ray, tmin, *t_best) };
+            let [a, b] = self.block_pair(first);
+            let (t, mask) = unsafe { Tri4::intersect_two_avx(a, b, ray, tmin, *t_best) };
             if let Some((lane, t)) = nearest_lane(&t, mask & lanes_below(count)) {
                 *t_best = t;
                 *best = Some(Hit {
@@ -709,7 +710,8 @@ impl Bvh {
         #[cfg(target_arch = "x86_64")]
         if W == 8 && entry & GENERIC_BIT == 0 {
             // SAFETY: as in `leaf_closest`.
-            let (_, mask) = unsafe { Tri4::intersect_two_avx(self.block_pair(first), ray, tmin, tmax) };
+            let [a, b] = self.block_pair(first);
+            let (_, mask) = unsafe { Tri4::intersect_two_avx(a, b, ray, tmin, tmax) };
             let mask = mask & lanes_below(count);
             // The lanes a one-at-a-time loop would have tested.
             stats.intersections += if mask != 0 {

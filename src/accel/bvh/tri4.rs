@@ -129,25 +129,25 @@ impl Tri4 {
         }
     }
 
-    /// Two adjacent blocks tested as one: lanes 0-3 are `pair[0]`'s, 4-7
-    /// `pair[1]`'s, each computed exactly as [`Tri4::intersect`] computes
-    /// it. One 8-wide test costs about what one 4-wide test does, so a leaf
-    /// of the 8-wide BVH (up to eight triangles, one or two blocks) is one
-    /// test with no loop over its blocks (bunny bounce rays 4% faster, the
-    /// others 2-5%).
+    /// Two blocks tested as one: lanes 0-3 are `a`'s, 4-7 `b`'s, each
+    /// computed exactly as [`Tri4::intersect`] computes it. One 8-wide test
+    /// costs about what one 4-wide test does, so a leaf of the 8-wide BVH
+    /// (up to eight triangles, one or two blocks) is one test with no loop
+    /// over its blocks (bunny bounce rays 4% faster, the others 2-5%), and
+    /// the grid's AVX-512 copy tests a cell's blocks two at a time. The
+    /// blocks need not be neighbours: each half is loaded on its own.
     ///
     /// # Safety
     /// The CPU must have AVX.
     #[cfg(target_arch = "x86_64")]
     #[inline(always)]
-    pub unsafe fn intersect_two_avx(pair: &[Tri4; 2], ray: &Ray, tmin: f32, tmax: f32) -> ([f32; 8], u32) {
+    pub unsafe fn intersect_two_avx(a: &Tri4, b: &Tri4, ray: &Ray, tmin: f32, tmax: f32) -> ([f32; 8], u32) {
         use std::arch::x86_64::{__m256, _mm256_broadcast_ss, _mm256_loadu2_m128};
         // SAFETY (caller): AVX.
         unsafe {
             let rows = |a: &[[f32; 4]; 3], b: &[[f32; 4]; 3]| {
                 [0, 1, 2].map(|k| _mm256_loadu2_m128(b[k].as_ptr(), a[k].as_ptr()))
             };
-            let [a, b] = pair;
             let splat = |v: &glam::Vec3| [&v.x, &v.y, &v.z].map(|c| _mm256_broadcast_ss(c));
             let (t, mask) = lanes::moller::<__m256>(
                 rows(&a.v0, &b.v0),
@@ -445,7 +445,7 @@ mod tests {
             tmax in prop_oneof![Just(f32::INFINITY), 0.5f32..8.0],
         ) {
             if !std::arch::is_x86_feature_detected!("avx") {
-                // The 8-wide BVH, the only user, is never built here.
+                // Its users (the 8-wide BVH, the grid's AVX-512 copy) never run here.
                 return Ok(());
             }
             let tris: Vec<Triangle> = verts.iter().map(|&(a, b, c)| Triangle::new(a, b, c, false)).collect();
@@ -453,7 +453,7 @@ mod tests {
             let pair = [Tri4::new(low), Tri4::new(high)];
             let ray = Ray::new(o, d);
             // SAFETY: AVX detected.
-            let (t, mask) = unsafe { Tri4::intersect_two_avx(&pair, &ray, tmin, tmax) };
+            let (t, mask) = unsafe { Tri4::intersect_two_avx(&pair[0], &pair[1], &ray, tmin, tmax) };
             for (lane, &t_lane) in t.iter().enumerate() {
                 let expected = tris.get(lane).and_then(|tri| tri.intersect(&ray, tmin, tmax));
                 let got = (mask & (1 << lane) != 0).then_some(t_lane);
