@@ -236,6 +236,16 @@ fn check_scene(prims: &[Prim], cells: [u32; 3], rays: &[(Ray, f32)]) -> Result<(
                 ray
             );
         }
+        // The copy the CPU runs (AVX-512: blocks two at a time) counts the
+        // tests and cells the baseline copy (one block at a time) counts.
+        for (fast, baseline) in [(0, 1), (3, 6)] {
+            let mut counted = [RayStats::default(); 2];
+            for (k, copy) in [fast, baseline].into_iter().enumerate() {
+                grids[copy].intersect(&world, ray, *tmin, f32::INFINITY, &mut counted[k]);
+                grids[copy].occluded(&world, ray, *tmin, 5.0, &mut counted[k]);
+            }
+            prop_assert_eq!(counted[0], counted[1], "statistics differ between copies for {:?}", ray);
+        }
     }
     Ok(())
 }

@@ -17,7 +17,9 @@
 //! primitive that could be hit nearer has been tested.
 
 use super::{GridGeometry, insert};
-use crate::accel::bvh::{BoxTest, Boxes4, GeneralTest, OctantTest, Ray4, SlabRay, Tri4, origin_slack, widen};
+use crate::accel::bvh::{
+    BoxTest, Boxes4, GeneralTest, OctantTest, Ray4, SlabRay, Tri4, nearest_lane, origin_slack, widen,
+};
 use crate::geometry::{Aabb, Ray};
 use crate::stats::RayStats;
 use crate::world::{Hit, PrimRef, Shape, World};
@@ -114,6 +116,14 @@ impl WalkCode {
         }
         WalkCode::Baseline
     }
+}
+
+/// The blocks a walk tests next: one, or two as one 8-lane test, which
+/// stands for testing the first and then the second.
+#[derive(Clone, Copy, Debug)]
+enum Blocks {
+    One(usize),
+    Two(usize, usize),
 }
 
 /// When cells get child grids.
@@ -404,39 +414,84 @@ impl Level {
     /// The blocks of cell `here` (followed by `next`) that `r` may hit in
     /// `(tmin, tmax)`, in order: all of them, or, for a boxed cell, those
     /// whose box the ray meets. `tmax` is read before each group of four.
+    /// Each goes to `visit` as [`Blocks::One`], or with `PAIRS` (the
+    /// AVX-512 copy) two at a time as [`Blocks::Two`] as long as two are
+    /// left; a visit that returns true ends the cell.
     #[inline(always)]
-    fn for_blocks_met(
+    fn for_blocks_met<const PAIRS: bool>(
         &self,
         here: PackedCell,
         next: PackedCell,
         r: &CellRay,
         tmin: f32,
         tmax: impl Fn() -> f32,
-        mut visit: impl FnMut(usize) -> bool,
+        mut visit: impl FnMut(Blocks) -> bool,
     ) -> bool {
         let (first, end) = (here.block as usize, next.block as usize);
         if end - first < BOXED_BLOCKS {
-            // A plain loop: `Iterator::any` stayed out of line, a call per
+            // Plain loops: `Iterator::any` stayed out of line, a call per
             // cell, compiled for the baseline in the AVX-512 copy too.
-            for b in first..end {
-                if visit(b) {
+            let mut b = first;
+            while PAIRS && b + 1 < end {
+                if visit(Blocks::Two(b, b + 1)) {
                     return true;
                 }
+                b += 2;
+            }
+            while b < end {
+                if visit(Blocks::One(b)) {
+                    return true;
+                }
+                b += 1;
             }
             return false;
         }
         let groups = &self.block_boxes[here.boxes as usize..next.boxes as usize];
         for (g, boxes) in groups.iter().enumerate() {
             let mut met = r.meets(boxes, tmin, widen(tmax(), r.slack));
-            while met != 0 {
+            // The lowest block left in `met`, taken out of it.
+            let take = |met: &mut u32| {
                 let b = first + 4 * g + met.trailing_zeros() as usize;
-                met &= met - 1;
-                if visit(b) {
+                *met &= *met - 1;
+                b
+            };
+            while PAIRS && met & met.wrapping_sub(1) != 0 {
+                let (a, b) = (take(&mut met), take(&mut met));
+                if visit(Blocks::Two(a, b)) {
+                    return true;
+                }
+            }
+            while met != 0 {
+                if visit(Blocks::One(take(&mut met))) {
                     return true;
                 }
             }
         }
         false
+    }
+
+    /// Blocks `a` and `b` as one 8-lane test, lanes 0-3 `a`'s (see
+    /// [`Tri4::intersect_two_avx`]); each lane as [`Tri4::intersect`]
+    /// computes it.
+    ///
+    /// # Safety
+    /// The CPU must have AVX: only the AVX-512 copy of the walks calls it.
+    #[inline(always)]
+    unsafe fn test_pair(&self, a: usize, b: usize, r: &CellRay, tmin: f32, tmax: f32) -> ([f32; 8], u32) {
+        #[cfg(target_arch = "x86_64")]
+        {
+            // SAFETY: the caller's promise.
+            unsafe { Tri4::intersect_two_avx(&self.blocks[a], &self.blocks[b], r.ray, tmin, tmax) }
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        {
+            let (ta, ma) = self.blocks[a].intersect(&r.ray4, tmin, tmax);
+            let (tb, mb) = self.blocks[b].intersect(&r.ray4, tmin, tmax);
+            let mut t = [0.0; 8];
+            t[..4].copy_from_slice(&ta);
+            t[4..].copy_from_slice(&tb);
+            (t, ma | mb << 4)
+        }
     }
 
     /// Nearest hit nearer than `*t_best` in this level, updating `t_best`
@@ -458,7 +513,7 @@ impl Level {
             // features (`WalkCode::detect`, `set_code`).
             return unsafe { self.closest_avx512(world, r, tmin, t_best, best, counts, stats) };
         }
-        self.closest_walk(world, r, tmin, t_best, best, counts, stats);
+        self.closest_walk::<false>(world, r, tmin, t_best, best, counts, stats);
     }
 
     /// # Safety
@@ -476,15 +531,16 @@ impl Level {
         counts: &mut [u64; 2],
         stats: &mut RayStats,
     ) {
-        self.closest_walk(world, r, tmin, t_best, best, counts, stats);
+        self.closest_walk::<true>(world, r, tmin, t_best, best, counts, stats);
     }
 
     /// The walk [`Level::closest`] runs, inlined into each copy, closures
     /// and all (a closure left out of line is shared by the copies and
-    /// compiled for the baseline).
+    /// compiled for the baseline). `PAIRS`: test blocks two at a time
+    /// (only the AVX-512 copy; see [`Level::for_blocks_met`]).
     #[inline(always)]
     #[allow(clippy::too_many_arguments)]
-    fn closest_walk(
+    fn closest_walk<const PAIRS: bool>(
         &self,
         world: &World,
         r: &CellRay,
@@ -519,7 +575,14 @@ impl Level {
                 }
                 let end = next.block as usize;
                 let t_cur = std::cell::Cell::new(t_near);
-                self.for_blocks_met(
+                let mut found = |b: usize, lane: usize, t: f32| {
+                    t_cur.set(t);
+                    *best = Some(Hit {
+                        t,
+                        prim: PrimRef::new(Shape::Triangle, self.block_tris[b][lane] as usize),
+                    });
+                };
+                self.for_blocks_met::<PAIRS>(
                     here,
                     next,
                     r,
@@ -527,14 +590,24 @@ impl Level {
                     #[inline(always)]
                     || t_cur.get(),
                     #[inline(always)]
-                    |b| {
-                        tests += self.lanes_of(b, end);
-                        if let Some((lane, t)) = self.blocks[b].nearest(&r.ray4, tmin, t_cur.get()) {
-                            t_cur.set(t);
-                            *best = Some(Hit {
-                                t,
-                                prim: PrimRef::new(Shape::Triangle, self.block_tris[b][lane] as usize),
-                            });
+                    |blocks| {
+                        match blocks {
+                            Blocks::One(b) => {
+                                tests += self.lanes_of(b, end);
+                                if let Some((lane, t)) = self.blocks[b].nearest(&r.ray4, tmin, t_cur.get()) {
+                                    found(b, lane, t);
+                                }
+                            }
+                            Blocks::Two(a, b) => {
+                                tests += self.lanes_of(a, end) + self.lanes_of(b, end);
+                                // SAFETY: pairs come only in the AVX-512 copy.
+                                let (t, mask) = unsafe { self.test_pair(a, b, r, tmin, t_cur.get()) };
+                                // On a tie the lowest lane, `a`'s: a hit in `b`
+                                // tested after `a` would have to be nearer.
+                                if let Some((lane, t)) = nearest_lane(&t, mask) {
+                                    found(if lane < 4 { a } else { b }, lane % 4, t);
+                                }
+                            }
                         }
                         false
                     },
@@ -569,7 +642,7 @@ impl Level {
             // SAFETY: as in `closest`.
             return unsafe { self.any_avx512(world, r, tmin, tmax, counts, stats) };
         }
-        self.any_walk(world, r, tmin, tmax, counts, stats)
+        self.any_walk::<false>(world, r, tmin, tmax, counts, stats)
     }
 
     /// # Safety
@@ -585,12 +658,12 @@ impl Level {
         counts: &mut [u64; 2],
         stats: &mut RayStats,
     ) -> bool {
-        self.any_walk(world, r, tmin, tmax, counts, stats)
+        self.any_walk::<true>(world, r, tmin, tmax, counts, stats)
     }
 
     /// The walk [`Level::any`] runs (inlined as `closest_walk` is).
     #[inline(always)]
-    fn any_walk(
+    fn any_walk<const PAIRS: bool>(
         &self,
         world: &World,
         r: &CellRay,
@@ -620,7 +693,7 @@ impl Level {
                     return true;
                 }
                 let end = next.block as usize;
-                hit = self.for_blocks_met(
+                hit = self.for_blocks_met::<PAIRS>(
                     here,
                     next,
                     r,
@@ -628,9 +701,18 @@ impl Level {
                     #[inline(always)]
                     || tmax,
                     #[inline(always)]
-                    |b| {
-                        tests += self.lanes_of(b, end);
-                        self.blocks[b].intersect(&r.ray4, tmin, tmax).1 != 0
+                    |blocks| match blocks {
+                        Blocks::One(b) => {
+                            tests += self.lanes_of(b, end);
+                            self.blocks[b].intersect(&r.ray4, tmin, tmax).1 != 0
+                        }
+                        Blocks::Two(a, b) => {
+                            // SAFETY: pairs come only in the AVX-512 copy.
+                            let (_, mask) = unsafe { self.test_pair(a, b, r, tmin, tmax) };
+                            // What testing `a` and then, if it missed, `b` counts.
+                            tests += self.lanes_of(a, end) + if mask & 0xf == 0 { self.lanes_of(b, end) } else { 0 };
+                            mask != 0
+                        }
                     },
                 );
                 // A plain loop, as in `for_blocks_met`.
