@@ -118,7 +118,13 @@ fn direction() -> impl Strategy<Value = Vec3> {
 
 fn ray() -> impl Strategy<Value = (Ray, f32)> {
     let origin = (point(), prop::bool::weighted(0.3)).prop_map(|(p, far)| if far { p * 3.0 } else { p });
-    let tmin = prop_oneof![Just(0.0f32), Just(f32::NEG_INFINITY), Just(1e-3f32)];
+    // `next_down(0.0)`, a subnormal, is where the bench's rays start.
+    let tmin = prop_oneof![
+        Just(0.0f32),
+        Just(f32::NEG_INFINITY),
+        Just(1e-3f32),
+        Just(0.0f32.next_down())
+    ];
     (origin, direction(), tmin).prop_map(|(o, d, tmin)| (Ray::new(o, d), tmin))
 }
 

@@ -189,7 +189,14 @@ impl GridWalk {
                 _ => Vec3::ZERO,
             };
         }
-        let start = g.cell_of(ray.at(t0));
+        // A start below the smallest normal f32 is taken as 0: the point
+        // is the origin all the same, but a product with a subnormal costs
+        // a microcode assist on x86 (over a hundred cycles, three per ray)
+        // where denormals are not flushed, and the bench's open interval
+        // around Embree's `tnear = 0` starts at `next_down(0.0)`, a
+        // subnormal (a quarter of a bunny bounce ray's time went there).
+        let t_start = if t0.abs() < f32::MIN_POSITIVE { 0.0 } else { t0 };
+        let start = g.cell_of(ray.at(t_start));
         #[allow(clippy::needless_range_loop)] // four arrays share the axis index
         for a in 0..3 {
             let d = ray.direction[a];
@@ -363,7 +370,14 @@ mod tests {
             o in origin(),
             d in direction(),
             cells in (1u32..6, 1u32..6, 1u32..6),
-            tmin in prop_oneof![Just(0.0f32), Just(f32::NEG_INFINITY), 0.0f32..2.0],
+            // Subnormal starts too (the walk starts them at the origin).
+            tmin in prop_oneof![
+                Just(0.0f32),
+                Just(f32::NEG_INFINITY),
+                Just(0.0f32.next_down()),
+                Just(0.0f32.next_up()),
+                0.0f32..2.0
+            ],
             tmax in prop_oneof![Just(f32::INFINITY), 1.0f32..6.0],
         ) {
             let g = GridGeometry::new(
