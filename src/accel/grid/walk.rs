@@ -189,12 +189,14 @@ impl GridWalk {
                 _ => Vec3::ZERO,
             };
         }
-        // A start below the smallest normal f32 is taken as 0: the point
-        // is the origin all the same, but a product with a subnormal costs
-        // a microcode assist on x86 (over a hundred cycles, three per ray)
-        // where denormals are not flushed, and the bench's open interval
-        // around Embree's `tnear = 0` starts at `next_down(0.0)`, a
-        // subnormal (a quarter of a bunny bounce ray's time went there).
+        // A start below the smallest normal f32 is taken as 0: the start
+        // point moves by less than a subnormal step times the direction,
+        // which no cell boundary can split (insertion grows every cell by
+        // far more), while a product with a subnormal costs x86 a microcode
+        // assist (over a hundred cycles, three per ray) where denormals are
+        // not flushed. The bench's open interval around Embree's `tnear =
+        // 0` starts at `next_down(0.0)`, a subnormal: a quarter of a bunny
+        // bounce ray's time went there.
         let t_start = if t0.abs() < f32::MIN_POSITIVE { 0.0 } else { t0 };
         let start = g.cell_of(ray.at(t_start));
         #[allow(clippy::needless_range_loop)] // four arrays share the axis index
