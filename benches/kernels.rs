@@ -14,13 +14,13 @@ use gridtrace::accel::grid::GridGeometry;
 use gridtrace::geometry::{Aabb, Ray, Triangle};
 use std::hint::black_box;
 
-/// `n` 8-box tests in a function compiled with AVX2, as the tracer runs them
-/// (called from plain code, the intrinsics would not be inlined).
+/// `n` 8-box tests in a function compiled with AVX2 and FMA, as the tracer
+/// runs them (called from plain code, the intrinsics would not be inlined).
 ///
 /// # Safety
-/// The CPU must support AVX2.
+/// The CPU must support AVX2 and FMA.
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
+#[target_feature(enable = "avx2,fma")]
 unsafe fn avx2_box_tests(
     test: &gridtrace::accel::bvh::Avx2<OctantTest<0>>,
     boxes: &gridtrace::accel::bvh::Boxes8,
@@ -110,13 +110,13 @@ fn kernels(c: &mut Criterion) {
         b.iter(|| intersect_scalar(black_box(&boxes4), black_box(&slab), 0.0, f32::INFINITY))
     });
     #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx2") {
-        // SAFETY: AVX2 detected.
+    if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
+        // SAFETY: AVX2 and FMA detected.
         let avx = unsafe { gridtrace::accel::bvh::Avx2::new(octant) };
-        c.bench_function("ray/8 boxes (AVX2 octant)", |b| {
+        c.bench_function("ray/8 boxes (AVX2 fused octant)", |b| {
             b.iter_custom(|iters| {
                 let start = std::time::Instant::now();
-                // SAFETY: AVX2 detected.
+                // SAFETY: AVX2 and FMA detected.
                 black_box(unsafe { avx2_box_tests(&avx, &boxes8, iters) });
                 start.elapsed()
             })

@@ -530,10 +530,10 @@ fn collapse<const W: usize>(
 }
 
 impl Bvh {
-    /// Builds 8-wide nodes where the CPU has AVX2, 4-wide otherwise.
+    /// Builds 8-wide nodes where the CPU has AVX2 and FMA, 4-wide otherwise.
     pub fn build(world: &World) -> Bvh {
         #[cfg(target_arch = "x86_64")]
-        if std::arch::is_x86_feature_detected!("avx2") {
+        if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
             let (nodes, prims, tri4) = Self::build_nodes::<8>(world);
             return Bvh {
                 nodes: Nodes::Eight(
@@ -1000,7 +1000,7 @@ macro_rules! wide_traversals {
                 stats: &mut RayStats,
             ) -> Option<Hit> {
                 with_box_test!(SlabRay::new(ray.origin, ray.direction), tmin, |t| {
-                    // SAFETY: the caller's promise (which includes AVX2).
+                    // SAFETY: the caller's promise (which includes AVX2 and FMA).
                     let t = unsafe { Avx2::new(t) };
                     self.closest(nodes, world, ray, t, tmin, tmax, stats)
                 })
@@ -1028,7 +1028,7 @@ macro_rules! wide_traversals {
                     };
                 };
                 with_box_test!(sa, tmin[0], |t| {
-                    // SAFETY: the caller's promise (which includes AVX2).
+                    // SAFETY: the caller's promise (which includes AVX2 and FMA).
                     let t = unsafe { Avx2::new(t) };
                     let u = t.same_form(&sb);
                     self.closest_pair(nodes, world, rays, [t, u], tmin, tmax, stats)
@@ -1048,7 +1048,7 @@ macro_rules! wide_traversals {
                 stats: &mut RayStats,
             ) -> bool {
                 with_box_test!(SlabRay::new(ray.origin, ray.direction), tmin, |t| {
-                    // SAFETY: the caller's promise (which includes AVX2).
+                    // SAFETY: the caller's promise (which includes AVX2 and FMA).
                     let t = unsafe { Avx2::new(t) };
                     self.any(nodes, world, ray, t, tmin, tmax, stats)
                 })
@@ -1058,7 +1058,7 @@ macro_rules! wide_traversals {
 }
 
 #[cfg(target_arch = "x86_64")]
-wide_traversals!(intersect_avx2, intersect_pair_avx2, occluded_avx2, "avx2");
+wide_traversals!(intersect_avx2, intersect_pair_avx2, occluded_avx2, "avx2,fma");
 // The same code with AVX-512's 32 vector registers (the 256-bit operations
 // in EVEX encoding): the ray's twelve box-test constants stay in registers
 // instead of being reloaded from the stack, and the compare goes straight
@@ -1069,7 +1069,7 @@ wide_traversals!(
     intersect_avx512,
     intersect_pair_avx512,
     occluded_avx512,
-    "avx2,avx512f,avx512vl"
+    "avx2,fma,avx512f,avx512vl"
 );
 
 impl Accelerator for Bvh {
@@ -1077,7 +1077,7 @@ impl Accelerator for Bvh {
         match &self.nodes {
             Nodes::Four(nodes) => with_box_test!(SlabRay::new(ray.origin, ray.direction), tmin, |t| self
                 .closest(nodes, world, ray, t, tmin, tmax, stats)),
-            // SAFETY: 8-wide nodes are only built where the CPU has AVX2,
+            // SAFETY: 8-wide nodes are only built where the CPU has AVX2 and FMA,
             // and marked Avx512 only where it also has AVX-512 F and VL.
             #[cfg(target_arch = "x86_64")]
             Nodes::Eight(nodes, Wide::Avx2) => unsafe { self.intersect_avx2(nodes, world, ray, tmin, tmax, stats) },
