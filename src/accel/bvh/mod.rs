@@ -1001,7 +1001,7 @@ macro_rules! wide_traversals {
             ) -> Option<Hit> {
                 with_box_test!(SlabRay::new(ray.origin, ray.direction), tmin, |t| {
                     // SAFETY: the caller's promise (which includes AVX2 and FMA).
-                    let t = unsafe { Avx2::new(t) };
+                    let t = unsafe { Avx2::<_, true>::new(t) };
                     self.closest(nodes, world, ray, t, tmin, tmax, stats)
                 })
             }
@@ -1029,7 +1029,8 @@ macro_rules! wide_traversals {
                 };
                 with_box_test!(sa, tmin[0], |t| {
                     // SAFETY: the caller's promise (which includes AVX2 and FMA).
-                    let t = unsafe { Avx2::new(t) };
+                    // The two-step form: two rays' fused constants spill.
+                    let t = unsafe { Avx2::<_, false>::new(t) };
                     let u = t.same_form(&sb);
                     self.closest_pair(nodes, world, rays, [t, u], tmin, tmax, stats)
                 })
@@ -1049,7 +1050,7 @@ macro_rules! wide_traversals {
             ) -> bool {
                 with_box_test!(SlabRay::new(ray.origin, ray.direction), tmin, |t| {
                     // SAFETY: the caller's promise (which includes AVX2 and FMA).
-                    let t = unsafe { Avx2::new(t) };
+                    let t = unsafe { Avx2::<_, true>::new(t) };
                     self.any(nodes, world, ray, t, tmin, tmax, stats)
                 })
             }

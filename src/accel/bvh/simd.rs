@@ -540,6 +540,42 @@ mod avx {
         }
     }
 
+    /// The two-step octant form (a subtract and a multiply per face), bit
+    /// for bit the SSE and scalar one: what the paired walk runs, whose two
+    /// rays' constants would not fit the registers with the fused form's
+    /// (eye rays in pairs 8 to 18% slower).
+    ///
+    /// # Safety
+    /// The CPU must have AVX2. Meaningful only for an oblique ray of octant
+    /// `S` (see [`super::SlabRay::takes_octant_test`]); `tmin` already
+    /// clamped, `tmax` already widened.
+    #[inline(always)]
+    pub unsafe fn octant_two_step<const S: u8>(b: &Boxes<8>, r: &OctantRay, tmin: f32, tmax: f32) -> ([f32; 8], u32) {
+        // SAFETY (caller): AVX2; `Boxes` rows are 32-byte aligned.
+        unsafe {
+            let ld = |row: usize| _mm256_load_ps(b.planes[row].as_ptr());
+            let t = |a: usize, far: bool| {
+                let scale = _mm256_set1_ps(if far { r.far_scale[a] } else { r.scale[a] });
+                let (plane, o) = (ld(face_row(S, a, far)), _mm256_set1_ps(r.origin[a]));
+                if S & (1 << a) != 0 {
+                    _mm256_mul_ps(_mm256_sub_ps(o, plane), scale)
+                } else {
+                    _mm256_mul_ps(_mm256_sub_ps(plane, o), scale)
+                }
+            };
+            let bits = |a: __m256| _mm256_castps_si256(a);
+            let max = |a: __m256, b: __m256| _mm256_castsi256_ps(_mm256_max_epi32(bits(a), bits(b)));
+            let min = |a: __m256, b: __m256| _mm256_castsi256_ps(_mm256_min_epi32(bits(a), bits(b)));
+            let near = max(max(t(0, false), t(1, false)), max(t(2, false), _mm256_set1_ps(tmin)));
+            let far = min(min(t(0, true), t(1, true)), min(t(2, true), _mm256_set1_ps(tmax)));
+            let beyond = _mm256_castsi256_ps(_mm256_cmpgt_epi32(bits(near), bits(far)));
+            let mask = !_mm256_movemask_ps(beyond) as u32 & 0xff;
+            let mut out = [0f32; 8];
+            _mm256_storeu_ps(out.as_mut_ptr(), near);
+            (out, mask)
+        }
+    }
+
     /// # Safety
     /// The CPU must have AVX.
     #[inline(always)]
@@ -666,14 +702,15 @@ impl BoxTest<4> for GeneralTest {
 }
 
 /// A box test known to run on a CPU with AVX2 and FMA, which makes it an
-/// 8-wide test (the octant form fused): only an `unsafe` promise can build
-/// one.
+/// 8-wide test: only an `unsafe` promise can build one. `FUSED`: the
+/// octant form's fused multiply-adds (the single-ray walks), or its two
+/// steps per face (the paired walk, see `avx::octant_two_step`).
 #[cfg(target_arch = "x86_64")]
 #[derive(Clone, Copy, Debug)]
-pub struct Avx2<T>(T);
+pub struct Avx2<T, const FUSED: bool = true>(T);
 
 #[cfg(target_arch = "x86_64")]
-impl<T> Avx2<T> {
+impl<T, const FUSED: bool> Avx2<T, FUSED> {
     /// # Safety
     /// The CPU must support AVX2 and FMA.
     #[inline(always)]
@@ -683,11 +720,18 @@ impl<T> Avx2<T> {
 }
 
 #[cfg(target_arch = "x86_64")]
-impl<const SIGNS: u8> BoxTest<8> for Avx2<OctantTest<SIGNS>> {
+impl<const SIGNS: u8, const FUSED: bool> BoxTest<8> for Avx2<OctantTest<SIGNS>, FUSED> {
     #[inline(always)]
     fn test(&self, b: &Boxes<8>, tmin: f32, tmax: f32) -> ([f32; 8], u32) {
+        let (tmin, tmax) = (octant_tmin(tmin), widen_far(tmax));
         // SAFETY: `Avx2::new`'s promise.
-        unsafe { avx::octant::<SIGNS>(b, &self.0.ray, octant_tmin(tmin), widen_far(tmax)) }
+        unsafe {
+            if FUSED {
+                avx::octant::<SIGNS>(b, &self.0.ray, tmin, tmax)
+            } else {
+                avx::octant_two_step::<SIGNS>(b, &self.0.ray, tmin, tmax)
+            }
+        }
     }
 
     #[inline(always)]
@@ -697,7 +741,7 @@ impl<const SIGNS: u8> BoxTest<8> for Avx2<OctantTest<SIGNS>> {
 }
 
 #[cfg(target_arch = "x86_64")]
-impl BoxTest<8> for Avx2<GeneralTest> {
+impl<const FUSED: bool> BoxTest<8> for Avx2<GeneralTest, FUSED> {
     #[inline(always)]
     fn test(&self, b: &Boxes<8>, tmin: f32, tmax: f32) -> ([f32; 8], u32) {
         let r = &self.0.ray;
@@ -862,8 +906,13 @@ mod tests {
         #[cfg(target_arch = "x86_64")]
         if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
             // SAFETY: AVX2 and FMA detected.
-            with_box_test!(*r, tmin, |t| forms8.push(unsafe { Avx2::new(t) }.test(b8, tmin, tmax)));
-            let general8 = unsafe { Avx2::new(GeneralTest::new(r)) }.test(b8, tmin, tmax);
+            with_box_test!(*r, tmin, |t| forms8
+                .push(unsafe { Avx2::<_, true>::new(t) }.test(b8, tmin, tmax)));
+            let mut two_step = Vec::new();
+            with_box_test!(*r, tmin, |t| two_step
+                .push(unsafe { Avx2::<_, false>::new(t) }.test(b8, tmin, tmax)));
+            forms_agree(b8, r, &two_step, tmin, tmax)?;
+            let general8 = unsafe { Avx2::<_, true>::new(GeneralTest::new(r)) }.test(b8, tmin, tmax);
             same(intersect_scalar(b8, r, tmin, tmax), general8)?;
         }
         fused_forms_agree(b8, r, &forms8, tmin, tmax)?;
@@ -990,8 +1039,9 @@ mod tests {
                 #[cfg(target_arch = "x86_64")]
                 if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
                     // SAFETY: AVX2 and FMA detected.
-                    with_box_test!(r, 0.0, |t| masks.push(unsafe { Avx2::new(t) }.test(&b8, 0.0, tmax).1));
-                    masks.push(unsafe { Avx2::new(GeneralTest::new(&r)) }.test(&b8, 0.0, tmax).1);
+                    with_box_test!(r, 0.0, |t| masks.push(unsafe { Avx2::<_, true>::new(t) }.test(&b8, 0.0, tmax).1));
+                    with_box_test!(r, 0.0, |t| masks.push(unsafe { Avx2::<_, false>::new(t) }.test(&b8, 0.0, tmax).1));
+                    masks.push(unsafe { Avx2::<_, true>::new(GeneralTest::new(&r)) }.test(&b8, 0.0, tmax).1);
                 }
                 for (form, m) in masks.iter().enumerate() {
                     prop_assert_eq!(m & 1, 1, "form {} culls the box (tmax {})", form, tmax);
@@ -1034,7 +1084,9 @@ mod tests {
                 if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
                     // SAFETY: AVX2 and FMA detected.
                     with_box_test!(r, tmin, |t| masks
-                        .push(unsafe { Avx2::new(t) }.test(&b8, tmin, f32::INFINITY).1 >> 3));
+                        .push(unsafe { Avx2::<_, true>::new(t) }.test(&b8, tmin, f32::INFINITY).1 >> 3));
+                    with_box_test!(r, tmin, |t| masks
+                        .push(unsafe { Avx2::<_, false>::new(t) }.test(&b8, tmin, f32::INFINITY).1 >> 3));
                 }
                 for (form, m) in masks.iter().enumerate() {
                     assert_eq!(
