@@ -46,6 +46,16 @@
 //! the octant form accepts every box the general form accepts. A property
 //! test holds them to both.
 //!
+//! One exception: the 8-wide octant test of the single-ray walks is
+//! *fused* ([`Avx2`] with `FUSED`, where the CPU has FMA): one fused
+//! multiply-add per face against `origin * |inv|` made once per ray and
+//! rounded past the exact product (see `OctantRay::near_offset`), four
+//! cycles off each node test's chain (bounce rays 2 to 4% faster). Its
+//! entries differ from the two-step form's by roundings; it is held bit
+//! for bit to its own scalar reference (`octant_fused_scalar`, with
+//! `f32::mul_add`) and, like the octant form, must accept every box the
+//! general form accepts. The paired walk keeps the two-step form.
+//!
 //! Unused lanes hold the inverted box (+inf minima, -inf maxima), which
 //! every form rejects: the octant form gets an entry of +inf and an exit of
 //! -inf; the general form checks that the box is not inverted.
