@@ -511,6 +511,29 @@ mod avx {
         }
     }
 
+    /// The octant forms' combination of face distances `t(axis, far)`:
+    /// entry and exit as two-level trees of integer max and min, and the
+    /// compare.
+    ///
+    /// # Safety
+    /// The CPU must have AVX2.
+    #[inline(always)]
+    unsafe fn combine(t: impl Fn(usize, bool) -> __m256, tmin: f32, tmax: f32) -> ([f32; 8], u32) {
+        // SAFETY (caller): AVX2.
+        unsafe {
+            let bits = |a: __m256| _mm256_castps_si256(a);
+            let max = |a: __m256, b: __m256| _mm256_castsi256_ps(_mm256_max_epi32(bits(a), bits(b)));
+            let min = |a: __m256, b: __m256| _mm256_castsi256_ps(_mm256_min_epi32(bits(a), bits(b)));
+            let near = max(max(t(0, false), t(1, false)), max(t(2, false), _mm256_set1_ps(tmin)));
+            let far = min(min(t(0, true), t(1, true)), min(t(2, true), _mm256_set1_ps(tmax)));
+            let beyond = _mm256_castsi256_ps(_mm256_cmpgt_epi32(bits(near), bits(far)));
+            let mask = !_mm256_movemask_ps(beyond) as u32 & 0xff;
+            let mut out = [0f32; 8];
+            _mm256_storeu_ps(out.as_mut_ptr(), near);
+            (out, mask)
+        }
+    }
+
     /// The fused octant form (see [`OctantRay::near_offset`]): one FMA per
     /// face, four cycles off each node test's dependent chain against a
     /// subtract and a multiply (bounce rays 2 to 4% faster).
@@ -537,16 +560,7 @@ mod avx {
                     _mm256_fmsub_ps(plane, scale, offset)
                 }
             };
-            let bits = |a: __m256| _mm256_castps_si256(a);
-            let max = |a: __m256, b: __m256| _mm256_castsi256_ps(_mm256_max_epi32(bits(a), bits(b)));
-            let min = |a: __m256, b: __m256| _mm256_castsi256_ps(_mm256_min_epi32(bits(a), bits(b)));
-            let near = max(max(t(0, false), t(1, false)), max(t(2, false), _mm256_set1_ps(tmin)));
-            let far = min(min(t(0, true), t(1, true)), min(t(2, true), _mm256_set1_ps(tmax)));
-            let beyond = _mm256_castsi256_ps(_mm256_cmpgt_epi32(bits(near), bits(far)));
-            let mask = !_mm256_movemask_ps(beyond) as u32 & 0xff;
-            let mut out = [0f32; 8];
-            _mm256_storeu_ps(out.as_mut_ptr(), near);
-            (out, mask)
+            combine(t, tmin, tmax)
         }
     }
 
@@ -573,16 +587,7 @@ mod avx {
                     _mm256_mul_ps(_mm256_sub_ps(plane, o), scale)
                 }
             };
-            let bits = |a: __m256| _mm256_castps_si256(a);
-            let max = |a: __m256, b: __m256| _mm256_castsi256_ps(_mm256_max_epi32(bits(a), bits(b)));
-            let min = |a: __m256, b: __m256| _mm256_castsi256_ps(_mm256_min_epi32(bits(a), bits(b)));
-            let near = max(max(t(0, false), t(1, false)), max(t(2, false), _mm256_set1_ps(tmin)));
-            let far = min(min(t(0, true), t(1, true)), min(t(2, true), _mm256_set1_ps(tmax)));
-            let beyond = _mm256_castsi256_ps(_mm256_cmpgt_epi32(bits(near), bits(far)));
-            let mask = !_mm256_movemask_ps(beyond) as u32 & 0xff;
-            let mut out = [0f32; 8];
-            _mm256_storeu_ps(out.as_mut_ptr(), near);
-            (out, mask)
+            combine(t, tmin, tmax)
         }
     }
 
