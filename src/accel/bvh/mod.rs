@@ -1073,11 +1073,43 @@ wide_traversals!(
     "avx2,fma,avx512f,avx512vl"
 );
 
+/// The 4-wide walks, each its own function: inlined into the trait's
+/// dispatch, their frame (the stack, 8 KiB) and its probes were set up on
+/// every call, 8-wide or not.
+impl Bvh {
+    #[inline(never)]
+    fn intersect_four(
+        &self,
+        nodes: &[Node<4>],
+        world: &World,
+        ray: &Ray,
+        tmin: f32,
+        tmax: f32,
+        stats: &mut RayStats,
+    ) -> Option<Hit> {
+        with_box_test!(SlabRay::new(ray.origin, ray.direction), tmin, |t| self
+            .closest(nodes, world, ray, t, tmin, tmax, stats))
+    }
+
+    #[inline(never)]
+    fn occluded_four(
+        &self,
+        nodes: &[Node<4>],
+        world: &World,
+        ray: &Ray,
+        tmin: f32,
+        tmax: f32,
+        stats: &mut RayStats,
+    ) -> bool {
+        with_box_test!(SlabRay::new(ray.origin, ray.direction), tmin, |t| self
+            .any(nodes, world, ray, t, tmin, tmax, stats))
+    }
+}
+
 impl Accelerator for Bvh {
     fn intersect(&self, world: &World, ray: &Ray, tmin: f32, tmax: f32, stats: &mut RayStats) -> Option<Hit> {
         match &self.nodes {
-            Nodes::Four(nodes) => with_box_test!(SlabRay::new(ray.origin, ray.direction), tmin, |t| self
-                .closest(nodes, world, ray, t, tmin, tmax, stats)),
+            Nodes::Four(nodes) => self.intersect_four(nodes, world, ray, tmin, tmax, stats),
             // SAFETY: 8-wide nodes are only built where the CPU has AVX2 and FMA,
             // and marked Avx512 only where it also has AVX-512 F and VL.
             #[cfg(target_arch = "x86_64")]
@@ -1120,8 +1152,7 @@ impl Accelerator for Bvh {
 
     fn occluded(&self, world: &World, ray: &Ray, tmin: f32, tmax: f32, stats: &mut RayStats) -> bool {
         match &self.nodes {
-            Nodes::Four(nodes) => with_box_test!(SlabRay::new(ray.origin, ray.direction), tmin, |t| self
-                .any(nodes, world, ray, t, tmin, tmax, stats)),
+            Nodes::Four(nodes) => self.occluded_four(nodes, world, ray, tmin, tmax, stats),
             // SAFETY: as in `intersect`.
             #[cfg(target_arch = "x86_64")]
             Nodes::Eight(nodes, Wide::Avx2) => unsafe { self.occluded_avx2(nodes, world, ray, tmin, tmax, stats) },

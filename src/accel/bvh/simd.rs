@@ -60,7 +60,7 @@
 //! every form rejects: the octant form gets an entry of +inf and an exit of
 //! -inf; the general form checks that the box is not inverted.
 
-use glam::Vec3;
+use glam::{Vec3, Vec3A};
 
 /// `W` child boxes of a node, structure-of-arrays: `planes[axis]` holds the
 /// minima along that axis, `planes[3 + axis]` the maxima.
@@ -112,18 +112,30 @@ pub struct SlabRay {
     /// general test widens by [`FAR_SLACK`].
     pub inv_far: [f32; 3],
     pub parallel: [bool; 3],
+    /// [`SlabRay::is_oblique`], decided once (per ray, with the rest).
+    oblique: bool,
+    /// [`SlabRay::octant`].
+    signs: u8,
 }
 
 impl SlabRay {
     #[inline(always)]
     pub fn new(origin: Vec3, dir: Vec3) -> Self {
-        let d = dir.to_array();
-        let inv_dir = crate::geometry::reciprocal(dir);
+        // Three lanes at once: the per-ray setup is a tenth of a missing
+        // ray's instructions. Lane by lane the operations are the scalar
+        // ones ([`crate::geometry::reciprocal`]), so the values are too.
+        let d = Vec3A::from(dir);
+        let zero = d.cmpeq(Vec3A::ZERO);
+        let inv = Vec3A::select(zero, Vec3A::ZERO, Vec3A::ONE / d);
+        let inv_far = inv * FAR_SCALE;
+        let parallel = zero.bitmask();
         SlabRay {
             origin: origin.to_array(),
-            inv_dir,
-            inv_far: inv_dir.map(|c| c * FAR_SCALE),
-            parallel: d.map(|c| c == 0.0),
+            inv_dir: inv.to_array(),
+            inv_far: inv_far.to_array(),
+            parallel: [0, 1, 2].map(|a| parallel & (1 << a) != 0),
+            oblique: parallel == 0 && inv_far.abs().cmplt(Vec3A::INFINITY).all(),
+            signs: inv.cmplt(Vec3A::ZERO).bitmask() as u8,
         }
     }
 
@@ -145,14 +157,14 @@ impl SlabRay {
     /// float compare does. Those rays take the general test.
     #[inline(always)]
     pub fn is_oblique(&self) -> bool {
-        !(self.parallel[0] || self.parallel[1] || self.parallel[2]) && self.inv_far.iter().all(|v| v.is_finite())
+        self.oblique
     }
 
     /// Direction sign bits, bit `a` set when negative along axis `a`: the
     /// `SIGNS` parameter of [`OctantTest`].
     #[inline(always)]
     pub fn octant(&self) -> u8 {
-        (self.inv_dir[0] < 0.0) as u8 | ((self.inv_dir[1] < 0.0) as u8) << 1 | ((self.inv_dir[2] < 0.0) as u8) << 2
+        self.signs
     }
 }
 
@@ -325,7 +337,7 @@ struct OctantRay {
 /// off the subnormals, which would cost x86 a microcode assist in every
 /// node test.
 #[inline(always)]
-fn product_past(a: f32, b: f32, up: f32) -> f32 {
+fn product_past(a: Vec3A, b: Vec3A, up: Vec3A) -> Vec3A {
     let p = a * b;
     p + up * (p.abs() * (4.0 * f32::EPSILON) + f32::MIN_POSITIVE)
 }
@@ -333,22 +345,22 @@ fn product_past(a: f32, b: f32, up: f32) -> f32 {
 impl OctantRay {
     #[inline(always)]
     fn new(r: &SlabRay) -> Self {
-        let origin = r.origin.map(|o| o + 0.0);
-        let scale = r.inv_dir.map(f32::abs);
-        let fused_far_scale = r.inv_dir.map(|c| c.abs() * FUSED_FAR_SCALE);
+        // Three axes at once, as in `SlabRay::new`.
+        let origin = Vec3A::from_array(r.origin) + 0.0;
+        let inv = Vec3A::from_array(r.inv_dir);
+        let scale = inv.abs();
+        let fused_far_scale = scale * FUSED_FAR_SCALE;
         // Where the direction is positive the distance is `face * s -
         // offset`, so a larger offset is an earlier face; where it is
         // negative, `offset - face * s`, the other way round.
-        let up = r.inv_dir.map(|c| 1f32.copysign(c));
-        let near_offset = [0, 1, 2].map(|a| product_past(origin[a], scale[a], up[a]));
-        let far_offset = [0, 1, 2].map(|a| product_past(origin[a], fused_far_scale[a], -up[a]));
+        let up = Vec3A::ONE.copysign(inv);
         OctantRay {
-            origin,
-            scale,
-            far_scale: r.inv_far.map(f32::abs),
-            near_offset,
-            far_offset,
-            fused_far_scale,
+            origin: origin.to_array(),
+            scale: scale.to_array(),
+            far_scale: Vec3A::from_array(r.inv_far).abs().to_array(),
+            near_offset: product_past(origin, scale, up).to_array(),
+            far_offset: product_past(origin, fused_far_scale, -up).to_array(),
+            fused_far_scale: fused_far_scale.to_array(),
         }
     }
 }
@@ -1070,6 +1082,62 @@ mod tests {
     /// direction) touches it, and every form says so over `[0, inf]` and
     /// over the bench's `[-subnormal, inf]`: the integer compares of the
     /// octant form would reject a `-0` exit.
+    /// A direction component: ordinary, zero of either sign, subnormal (an
+    /// infinite reciprocal), tiny enough that the widened reciprocal
+    /// overflows, infinite, or NaN.
+    fn component() -> impl Strategy<Value = f32> {
+        prop_oneof![
+            6 => -4.0f32..4.0,
+            1 => Just(0.0f32),
+            1 => Just(-0.0f32),
+            1 => prop::sample::select(vec![1e-39f32, -1e-39, 2.9e-39, -2.9e-39, 1e-45, 2.94e-39, -2.94e-39]),
+            1 => prop::sample::select(vec![f32::INFINITY, f32::NEG_INFINITY, f32::NAN]),
+        ]
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(4000))]
+
+        /// The per-ray setup, made three lanes at once, holds every bit
+        /// the scalar definitions give: the reciprocals and their widened
+        /// copies, which axes are parallel, whether the octant test
+        /// applies, the octant, and the fused test's scales and offsets.
+        #[test]
+        fn ray_setup_is_the_scalar_setup(
+            o in (-1e4f32..1e4, -1e4f32..1e4, -1e4f32..1e4),
+            d in (component(), component(), component()),
+        ) {
+            let (origin, dir) = (Vec3::new(o.0, o.1, o.2), Vec3::new(d.0, d.1, d.2));
+            let r = SlabRay::new(origin, dir);
+            let inv = crate::geometry::reciprocal(dir);
+            let bits = |v: [f32; 3]| v.map(f32::to_bits);
+            prop_assert_eq!(bits(r.inv_dir), bits(inv));
+            prop_assert_eq!(bits(r.inv_far), bits(inv.map(|c| c * FAR_SCALE)));
+            prop_assert_eq!(r.parallel, dir.to_array().map(|c| c == 0.0));
+            let oblique = !r.parallel.iter().any(|&p| p) && r.inv_far.iter().all(|v| v.is_finite());
+            prop_assert_eq!(r.is_oblique(), oblique);
+            let signs = (0..3).fold(0u8, |s, a| s | ((inv[a] < 0.0) as u8) << a);
+            prop_assert_eq!(r.octant(), signs);
+
+            let t = OctantRay::new(&r);
+            let past = |a: f32, b: f32, up: f32| {
+                let p = a * b;
+                p + up * (p.abs() * (4.0 * f32::EPSILON) + f32::MIN_POSITIVE)
+            };
+            for (a, &c) in inv.iter().enumerate() {
+                let (origin, scale) = (r.origin[a] + 0.0, c.abs());
+                let fused = scale * FUSED_FAR_SCALE;
+                let up = 1f32.copysign(c);
+                prop_assert_eq!(t.origin[a].to_bits(), origin.to_bits());
+                prop_assert_eq!(t.scale[a].to_bits(), scale.to_bits());
+                prop_assert_eq!(t.far_scale[a].to_bits(), r.inv_far[a].abs().to_bits());
+                prop_assert_eq!(t.fused_far_scale[a].to_bits(), fused.to_bits());
+                prop_assert_eq!(t.near_offset[a].to_bits(), past(origin, scale, up).to_bits());
+                prop_assert_eq!(t.far_offset[a].to_bits(), past(origin, fused, -up).to_bits());
+            }
+        }
+    }
+
     #[test]
     fn a_box_left_at_the_origin_is_met_by_every_form() {
         for (face, origin, negative) in [
