@@ -1,4 +1,4 @@
-use glam::Vec3;
+use glam::{Vec3, Vec3A};
 
 /// A ray `origin + t * direction`.
 ///
@@ -30,7 +30,11 @@ impl Ray {
 }
 
 /// `1 / d` per component, 0 where `d` is (see [`Ray::inverse_direction`]).
+/// Three lanes at once; lane by lane the same IEEE division, so the same
+/// bits as `if c == 0.0 { 0.0 } else { 1.0 / c }` (a BVH property test
+/// holds it to that).
 #[inline(always)]
 pub fn reciprocal(d: Vec3) -> [f32; 3] {
-    d.to_array().map(|c| if c == 0.0 { 0.0 } else { 1.0 / c })
+    let d = Vec3A::from(d);
+    Vec3A::select(d.cmpeq(Vec3A::ZERO), Vec3A::ZERO, Vec3A::ONE / d).to_array()
 }

@@ -122,11 +122,9 @@ impl SlabRay {
     #[inline(always)]
     pub fn new(origin: Vec3, dir: Vec3) -> Self {
         // Three lanes at once: the per-ray setup is a tenth of a missing
-        // ray's instructions. Lane by lane the operations are the scalar
-        // ones ([`crate::geometry::reciprocal`]), so the values are too.
-        let d = Vec3A::from(dir);
-        let zero = d.cmpeq(Vec3A::ZERO);
-        let inv = Vec3A::select(zero, Vec3A::ZERO, Vec3A::ONE / d);
+        // ray's instructions.
+        let zero = Vec3A::from(dir).cmpeq(Vec3A::ZERO);
+        let inv = Vec3A::from_array(crate::geometry::reciprocal(dir));
         let inv_far = inv * FAR_SCALE;
         let parallel = zero.bitmask();
         SlabRay {
@@ -1077,11 +1075,6 @@ mod tests {
         }
     }
 
-    /// A ray that leaves a box at its origin (`t = 0`, the face through the
-    /// origin, either zero sign on the face and on the origin, either
-    /// direction) touches it, and every form says so over `[0, inf]` and
-    /// over the bench's `[-subnormal, inf]`: the integer compares of the
-    /// octant form would reject a `-0` exit.
     /// A direction component: ordinary, zero of either sign, subnormal (an
     /// infinite reciprocal), tiny enough that the widened reciprocal
     /// overflows, infinite, or NaN.
@@ -1109,7 +1102,7 @@ mod tests {
         ) {
             let (origin, dir) = (Vec3::new(o.0, o.1, o.2), Vec3::new(d.0, d.1, d.2));
             let r = SlabRay::new(origin, dir);
-            let inv = crate::geometry::reciprocal(dir);
+            let inv = dir.to_array().map(|c| if c == 0.0 { 0.0 } else { 1.0 / c });
             let bits = |v: [f32; 3]| v.map(f32::to_bits);
             prop_assert_eq!(bits(r.inv_dir), bits(inv));
             prop_assert_eq!(bits(r.inv_far), bits(inv.map(|c| c * FAR_SCALE)));
@@ -1138,6 +1131,11 @@ mod tests {
         }
     }
 
+    /// A ray that leaves a box at its origin (`t = 0`, the face through the
+    /// origin, either zero sign on the face and on the origin, either
+    /// direction) touches it, and every form says so over `[0, inf]` and
+    /// over the bench's `[-subnormal, inf]`: the integer compares of the
+    /// octant form would reject a `-0` exit.
     #[test]
     fn a_box_left_at_the_origin_is_met_by_every_form() {
         for (face, origin, negative) in [
