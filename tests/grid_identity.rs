@@ -215,6 +215,20 @@ fn check_scene(prims: &[Prim], cells: [u32; 3], rays: &[(Ray, f32)]) -> Result<(
         let blocked = Linear.occluded(&world, ray, *tmin, 5.0, &mut s);
         for grid in &grids {
             let got = grid.intersect(&world, ray, *tmin, f32::INFINITY, &mut s);
+            let eye = grid.intersect_eye(&world, ray, *tmin, f32::INFINITY, &mut s);
+            prop_assert_eq!(
+                eye.map(|h| h.t.to_bits()),
+                got.map(|h| h.t.to_bits()),
+                "eye ray's t differs for {:?}",
+                ray
+            );
+            if let (Some(e), Some(g)) = (eye, got)
+                && e.prim != g.prim
+            {
+                let mut s2 = RayStats::default();
+                let t_named = world.intersect_prim(e.prim, ray, *tmin, f32::INFINITY, &mut s2);
+                prop_assert_eq!(t_named, Some(g.t), "eye ray's primitive differs without a tie");
+            }
             match (expect, got) {
                 (None, None) => {}
                 (Some(e), Some(g)) => {
@@ -256,7 +270,7 @@ fn check_scene(prims: &[Prim], cells: [u32; 3], rays: &[(Ray, f32)]) -> Result<(
     Ok(())
 }
 
-/// `intersect_pair` returns, ray for ray, what `intersect` returns (the
+/// `intersect_pair` returns, ray for ray, what `intersect_eye` returns (the
 /// same primitive and the same bits of t) and counts the same tests: for
 /// neighbours in the list, and for rays sharing an origin (eye rays, which
 /// the BVH walks side by side when they share an octant too).
@@ -278,8 +292,8 @@ fn check_pairs(accel: &dyn Accelerator, world: &World, rays: &[(Ray, f32)]) -> R
             let tmax = [f32::INFINITY, 4.0];
             let (mut one, mut two) = (RayStats::default(), RayStats::default());
             let singles = [
-                accel.intersect(world, &a, ta, tmax[0], &mut one),
-                accel.intersect(world, &b, tb, tmax[1], &mut one),
+                accel.intersect_eye(world, &a, ta, tmax[0], &mut one),
+                accel.intersect_eye(world, &b, tb, tmax[1], &mut one),
             ];
             let paired = accel.intersect_pair(world, [&a, &b], [ta, tb], tmax, &mut two);
             for (s, p) in singles.iter().zip(&paired) {
@@ -295,6 +309,29 @@ fn check_pairs(accel: &dyn Accelerator, world: &World, rays: &[(Ray, f32)]) -> R
         }
     }
     Ok(())
+}
+
+/// The case CI's random seed found: an eye ray leaving the scene box's face
+/// x = 4 almost along it, over an interval starting at 1e-3. The BVH's
+/// fused box test (widened exit 1e-3) met the root box and tested its
+/// leaf; the paired walk's two-step one (exit 0) did not. Walked alone, an
+/// eye ray must meet the boxes it meets beside another.
+#[test]
+fn eye_ray_along_a_box_face_counts_alike_alone_and_paired() {
+    let dot = Prim::Sphere(Vec3::ZERO, 0.05);
+    let prims = [
+        dot.clone(),
+        dot.clone(),
+        Prim::Triangle(Vec3::new(4.0, 0.0, 3.5), Vec3::ZERO, Vec3::new(0.0, 2.5, 0.0)),
+        dot.clone(),
+        dot,
+    ];
+    let origin = Vec3::new(4.0, 0.0, 0.0);
+    let rays = [
+        (Ray::new(origin, Vec3::new(0.0019347586, 0.99080074, 0.13531478)), 1e-3),
+        (Ray::new(origin, Vec3::Y), 1e-3),
+    ];
+    check_scene(&prims, [1, 1, 1], &rays).unwrap();
 }
 
 proptest! {

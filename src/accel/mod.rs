@@ -30,8 +30,21 @@ pub trait Accelerator: Sync {
     /// Closest hit with `tmin < t < tmax`.
     fn intersect(&self, world: &World, ray: &Ray, tmin: f32, tmax: f32, stats: &mut RayStats) -> Option<Hit>;
 
-    /// The closest hits of two rays, each what [`Accelerator::intersect`]
-    /// returns for it; a structure may walk them side by side.
+    /// The closest hit of an eye ray, found as [`Accelerator::intersect_pair`]
+    /// finds each of its two: the renderer traces every eye ray with one of
+    /// the two, so a ray's hit and statistics never depend on whether, or
+    /// beside which ray, it was walked. The same `t` as `intersect`, and
+    /// the same primitive but for exact ties; a structure may test its
+    /// boxes in another (equally conservative) form for eye rays, so the
+    /// count of tests may differ from `intersect`'s where a box's face lies
+    /// within rounding of the interval's end.
+    fn intersect_eye(&self, world: &World, ray: &Ray, tmin: f32, tmax: f32, stats: &mut RayStats) -> Option<Hit> {
+        self.intersect(world, ray, tmin, tmax, stats)
+    }
+
+    /// The closest hits of two rays, each (hit and statistics) what
+    /// [`Accelerator::intersect_eye`] returns for it, whatever its partner;
+    /// a structure may walk them side by side.
     fn intersect_pair(
         &self,
         world: &World,
@@ -41,8 +54,8 @@ pub trait Accelerator: Sync {
         stats: &mut RayStats,
     ) -> [Option<Hit>; 2] {
         [
-            self.intersect(world, rays[0], tmin[0], tmax[0], stats),
-            self.intersect(world, rays[1], tmin[1], tmax[1], stats),
+            self.intersect_eye(world, rays[0], tmin[0], tmax[0], stats),
+            self.intersect_eye(world, rays[1], tmin[1], tmax[1], stats),
         ]
     }
 

@@ -246,7 +246,7 @@ fn trace_pass_pairs(world: &World, accel: &dyn Accelerator, rays: &[BenchRay], o
             }
             if let Some(w) = waiting {
                 let (ray, t0, t1) = slot_ray(&rays[w]);
-                out[w] = t_of(accel.intersect(world, &ray, t0, t1, &mut stats));
+                out[w] = t_of(accel.intersect_eye(world, &ray, t0, t1, &mut stats));
             }
             stats
         })

@@ -91,10 +91,19 @@ impl Tracer<'_> {
         }
     }
 
-    /// The eye ray's trace, also returning its hit for depth and normal images.
-    pub fn trace_eye(&self, ray: &Ray, tmin: f32, stats: &mut RayStats) -> (Vec3, Option<(f32, Vec3)>) {
+    /// The eye ray's trace, also returning its hit for depth and normal
+    /// images. `pairable`: the camera's eye rays may go in pairs
+    /// ([`Tracer::trace_eye_pair`]), so this one is found as a pair finds
+    /// each of its rays ([`crate::accel::Accelerator::intersect_eye`]) and
+    /// its hit and statistics do not depend on its neighbours.
+    pub fn trace_eye(&self, ray: &Ray, tmin: f32, pairable: bool, stats: &mut RayStats) -> (Vec3, Option<(f32, Vec3)>) {
         stats.non_shadow_rays += 1;
-        let hit = self.accel.intersect(self.world, ray, tmin, f32::INFINITY, stats);
+        let inf = f32::INFINITY;
+        let hit = if pairable {
+            self.accel.intersect_eye(self.world, ray, tmin, inf, stats)
+        } else {
+            self.accel.intersect(self.world, ray, tmin, inf, stats)
+        };
         self.shade_eye(ray, hit, stats)
     }
 
