@@ -151,7 +151,17 @@ pub struct Bvh {
     /// empty block more at the end, so every leaf block has a successor
     /// for [`Bvh::block_pair`].
     tri4: Vec<Tri4>,
+    /// Whether a ray with no hit yet asks for the lines of the entries it
+    /// pushes: only for structures of more than [`PREFETCH_ABOVE_BYTES`].
+    prefetch_pushed: bool,
 }
+
+/// Structures larger than this (a last-level cache, about) prefetch what
+/// their walks push. On the 1M-triangle terrain (100 MB) bounce rays, which
+/// wait on memory at each step down, ran 3.5 to 4.5% faster with it; on the
+/// 70k-triangle bunny (7 MB, in cache) bounce rays ran 1.5% slower, its
+/// prefetches only extra work.
+const PREFETCH_ABOVE_BYTES: usize = 32 << 20;
 
 /// Filler for the lanes of a leaf's last block past its count; never read.
 const FILLER: PrimRef = PrimRef(u32::MAX);
@@ -535,18 +545,12 @@ impl Bvh {
         #[cfg(target_arch = "x86_64")]
         if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
             let (nodes, prims, tri4) = Self::build_nodes::<8>(world);
-            return Bvh {
-                nodes: Nodes::Eight(
-                    nodes,
-                    if super::cpu_has_avx512() {
-                        Wide::Avx512
-                    } else {
-                        Wide::Avx2
-                    },
-                ),
-                prims,
-                tri4,
+            let wide = if super::cpu_has_avx512() {
+                Wide::Avx512
+            } else {
+                Wide::Avx2
             };
+            return Self::assemble(Nodes::Eight(nodes, wide), prims, tri4);
         }
         Self::build_four_wide(world)
     }
@@ -566,11 +570,18 @@ impl Bvh {
     /// Builds 4-wide nodes on any CPU (the baseline; tests compare both).
     pub fn build_four_wide(world: &World) -> Bvh {
         let (nodes, prims, tri4) = Self::build_nodes::<4>(world);
-        Bvh {
-            nodes: Nodes::Four(nodes),
+        Self::assemble(Nodes::Four(nodes), prims, tri4)
+    }
+
+    fn assemble(nodes: Nodes, prims: Vec<PrimRef>, tri4: Vec<Tri4>) -> Bvh {
+        let mut bvh = Bvh {
+            nodes,
             prims,
             tri4,
-        }
+            prefetch_pushed: false,
+        };
+        bvh.prefetch_pushed = bvh.memory_bytes() > PREFETCH_ABOVE_BYTES;
+        bvh
     }
 
     fn build_nodes<const W: usize>(world: &World) -> (Vec<Node<W>>, Vec<PrimRef>, Vec<Tri4>) {
@@ -639,6 +650,39 @@ impl Bvh {
             Nodes::Eight(n, _) => std::mem::size_of_val(n.as_slice()),
         };
         nodes + self.prims.len() * std::mem::size_of::<PrimRef>() + self.tri4.len() * std::mem::size_of::<Tri4>()
+    }
+
+    /// Asks for the lines of a pushed stack entry (a node's four, a
+    /// leaf's two triangle blocks) ahead of its pop: a bounce ray on a
+    /// large mesh waits on memory at every step down (see `ClosestWalk`).
+    #[inline(always)]
+    fn prefetch<const W: usize>(&self, nodes: &[Node<W>], entry: u32) {
+        #[cfg(target_arch = "x86_64")]
+        {
+            use std::arch::x86_64::{_MM_HINT_T0, _mm_prefetch};
+            let (start, bytes) = if entry & LEAF_BIT == 0 {
+                (
+                    nodes.as_ptr().wrapping_add(entry as usize) as *const i8,
+                    size_of::<Node<W>>(),
+                )
+            } else {
+                let (first, _) = leaf_range(entry);
+                (
+                    self.tri4.as_ptr().wrapping_add(first) as *const i8,
+                    2 * size_of::<Tri4>(),
+                )
+            };
+            // Every line the range touches; an address past the arrays is
+            // only a hint, never read.
+            let mut offset = 0;
+            while offset < bytes {
+                // SAFETY: prefetching never faults.
+                unsafe { _mm_prefetch::<_MM_HINT_T0>(start.wrapping_add(offset)) };
+                offset += 64;
+            }
+            // SAFETY: as above.
+            unsafe { _mm_prefetch::<_MM_HINT_T0>(start.wrapping_add(bytes - 1)) };
+        }
     }
 
     /// Tests a leaf for a hit nearer than `*t_best`, updating it and `best`.
@@ -873,6 +917,9 @@ impl<'r, const W: usize, T: BoxTest<W>> ClosestWalk<'r, W, T> {
                     // (on a tie, the lower lane) and go on with the near
                     // one, no sort.
                     let (near, far) = if a.1 < b.1 { (a, b) } else { (b, a) };
+                    if bvh.prefetch_pushed && self.best.is_none() {
+                        bvh.prefetch(nodes, far.0);
+                    }
                     stack.push(far);
                     self.cur = near.0;
                     return true;
@@ -881,11 +928,19 @@ impl<'r, const W: usize, T: BoxTest<W>> ClosestWalk<'r, W, T> {
                 // nearest is on top (equal distances keep lane order, the
                 // later lane on top), and go on with it.
                 let run = stack.len;
+                let fetch = bvh.prefetch_pushed && self.best.is_none();
+                if fetch {
+                    bvh.prefetch(nodes, a.0);
+                    bvh.prefetch(nodes, b.0);
+                }
                 stack.push(a);
                 stack.sort_in(run, b);
                 while mask != 0 {
                     let lane = mask.trailing_zeros() as usize;
                     mask &= mask - 1;
+                    if fetch {
+                        bvh.prefetch(nodes, node.child[lane]);
+                    }
                     stack.sort_in(run, (node.child[lane], dist[lane]));
                 }
                 debug_assert!(stack.len - run >= 3);
@@ -1212,6 +1267,7 @@ impl Accelerator for Bvh {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::geometry::Triangle;
 
     /// The SIMD binning gives every lane the bin the scalar `as usize` and
     /// `min` give it, at bin edges, past the last bin, below zero and NaN.
@@ -1237,6 +1293,66 @@ mod tests {
         for w in values.windows(3) {
             let got = bins_of(Vec3A::new(w[0], w[1], w[2]));
             assert_eq!(got, [scalar(w[0]), scalar(w[1]), scalar(w[2])], "{w:?}");
+        }
+    }
+
+    /// Prefetching what the walk pushes (on only above
+    /// [`PREFETCH_ABOVE_BYTES`], so forced here on a small terrain) changes
+    /// no hit and no count, in any walk.
+    #[test]
+    fn prefetching_walks_find_and_count_the_same() {
+        let mut world = World::default();
+        let height = |i: usize, j: usize| ((i * 7 + j * 13) % 11) as f32 * 0.1;
+        for i in 0..48 {
+            for j in 0..48 {
+                let p = |di: usize, dj: usize| Vec3::new((i + di) as f32, height(i + di, j + dj), (j + dj) as f32);
+                world.triangles.push(Triangle::new(p(0, 0), p(1, 0), p(0, 1), false));
+                world.triangles.push(Triangle::new(p(1, 0), p(1, 1), p(0, 1), false));
+                world.triangle_materials.extend([0, 0]);
+            }
+        }
+        let mut seed = 0x9e37_79b9_u32;
+        let mut next = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 17;
+            seed ^= seed << 5;
+            seed as f32 / u32::MAX as f32
+        };
+        // Grazing rays from just above the surface, and rays from high up.
+        let rays: Vec<Ray> = (0..2000)
+            .map(|k| {
+                let o = Vec3::new(48.0 * next(), if k % 2 == 0 { 1.2 } else { 30.0 }, 48.0 * next());
+                let d = Vec3::new(next() - 0.5, next() - 0.8, next() - 0.5);
+                Ray::new(o, d)
+            })
+            .collect();
+        for plain in [
+            Bvh::build(&world),
+            Bvh::build(&world).avx2_only(),
+            Bvh::build_four_wide(&world),
+        ] {
+            assert!(!plain.prefetch_pushed, "a small structure does not prefetch");
+            let mut fetching = plain.clone();
+            fetching.prefetch_pushed = true;
+            for pair in rays.chunks(2) {
+                let (a, b) = (&pair[0], &pair[1]);
+                let mut counts = [RayStats::default(); 2];
+                let found = [&plain, &fetching].map(|bvh| {
+                    let s = &mut counts[usize::from(bvh.prefetch_pushed)];
+                    let one = bvh.intersect(&world, a, 0.0, f32::INFINITY, s);
+                    let eye = bvh.intersect_eye(&world, a, 0.0, f32::INFINITY, s);
+                    let two = bvh.intersect_pair(
+                        &world,
+                        [a, &Ray::new(a.origin, b.direction)],
+                        [0.0; 2],
+                        [f32::INFINITY; 2],
+                        s,
+                    );
+                    [one, eye, two[0], two[1]].map(|h| h.map(|h| (h.prim, h.t.to_bits())))
+                });
+                assert_eq!(found[0], found[1], "{a:?}");
+                assert_eq!(counts[0], counts[1], "{a:?}");
+            }
         }
     }
 
