@@ -791,7 +791,7 @@ impl Bvh {
         tmax: f32,
         stats: &mut RayStats,
     ) -> Option<Hit> {
-        let mut walk = ClosestWalk::new(world, ray, boxes, tmin, tmax, stats);
+        let mut walk = ClosestWalk::new(world, ray, boxes, tmin, tmax, self.prefetch_pushed, stats);
         if !nodes.is_empty() {
             let mut stack = Stack::new();
             while walk.step(&mut stack, self, nodes, world, stats) {}
@@ -862,11 +862,14 @@ struct ClosestWalk<'r, const W: usize, T> {
     slack: f32,
     cull: f32,
     cur: u32,
+    /// Prefetching what it pushes ([`Bvh::prefetch`]): asked for, and no
+    /// hit yet (a ray with a hit culls most of what it pushed).
+    fetch: bool,
 }
 
 impl<'r, const W: usize, T: BoxTest<W>> ClosestWalk<'r, W, T> {
     #[inline(always)]
-    fn new(world: &World, ray: &'r Ray, boxes: T, tmin: f32, tmax: f32, stats: &mut RayStats) -> Self {
+    fn new(world: &World, ray: &'r Ray, boxes: T, tmin: f32, tmax: f32, prefetch: bool, stats: &mut RayStats) -> Self {
         let best = world.closest_plane(ray, tmin, tmax, stats);
         let t_best = best.map_or(tmax, |h| h.t);
         let slack = origin_slack(ray);
@@ -880,6 +883,7 @@ impl<'r, const W: usize, T: BoxTest<W>> ClosestWalk<'r, W, T> {
             slack,
             cull: widen(t_best, slack),
             cur: 0,
+            fetch: prefetch && best.is_none(),
         }
     }
 
@@ -917,7 +921,7 @@ impl<'r, const W: usize, T: BoxTest<W>> ClosestWalk<'r, W, T> {
                     // (on a tie, the lower lane) and go on with the near
                     // one, no sort.
                     let (near, far) = if a.1 < b.1 { (a, b) } else { (b, a) };
-                    if bvh.prefetch_pushed && self.best.is_none() {
+                    if self.fetch {
                         bvh.prefetch(nodes, far.0);
                     }
                     stack.push(far);
@@ -928,8 +932,7 @@ impl<'r, const W: usize, T: BoxTest<W>> ClosestWalk<'r, W, T> {
                 // nearest is on top (equal distances keep lane order, the
                 // later lane on top), and go on with it.
                 let run = stack.len;
-                let fetch = bvh.prefetch_pushed && self.best.is_none();
-                if fetch {
+                if self.fetch {
                     bvh.prefetch(nodes, a.0);
                     bvh.prefetch(nodes, b.0);
                 }
@@ -938,7 +941,7 @@ impl<'r, const W: usize, T: BoxTest<W>> ClosestWalk<'r, W, T> {
                 while mask != 0 {
                     let lane = mask.trailing_zeros() as usize;
                     mask &= mask - 1;
-                    if fetch {
+                    if self.fetch {
                         bvh.prefetch(nodes, node.child[lane]);
                     }
                     stack.sort_in(run, (node.child[lane], dist[lane]));
@@ -964,6 +967,7 @@ impl<'r, const W: usize, T: BoxTest<W>> ClosestWalk<'r, W, T> {
             );
             if self.t_best != before {
                 self.cull = widen(self.t_best, self.slack);
+                self.fetch = false;
             }
         }
         loop {
@@ -993,8 +997,11 @@ impl Bvh {
         tmax: [f32; 2],
         stats: &mut RayStats,
     ) -> [Option<Hit>; 2] {
-        let mut a = ClosestWalk::new(world, rays[0], tests[0], tmin[0], tmax[0], stats);
-        let mut b = ClosestWalk::new(world, rays[1], tests[1], tmin[1], tmax[1], stats);
+        // No prefetch: each walk's waits are already filled by the other's
+        // work (with it, eye rays in pairs ran 4 to 10% slower on the sphere
+        // and the terrain).
+        let mut a = ClosestWalk::new(world, rays[0], tests[0], tmin[0], tmax[0], false, stats);
+        let mut b = ClosestWalk::new(world, rays[1], tests[1], tmin[1], tmax[1], false, stats);
         if nodes.is_empty() {
             return [a.best, b.best];
         }
