@@ -1046,39 +1046,20 @@ fn walkable_together(rays: [&Ray; 2], tmin: [f32; 2]) -> Option<[SlabRay; 2]> {
 /// its own), so every copy returns the same bits.
 #[cfg(target_arch = "x86_64")]
 macro_rules! wide_traversals {
-    ($intersect:ident, $eye:ident, $pair:ident, $occluded:ident, $features:tt) => {
+    ($intersect:ident, $pair:ident, $occluded:ident, $features:tt) => {
         impl Bvh {
-            /// # Safety
-            /// The CPU must support the features this copy is compiled for.
-            #[target_feature(enable = $features)]
-            #[inline(never)]
-            unsafe fn $intersect(
-                &self,
-                nodes: &[Node<8>],
-                world: &World,
-                ray: &Ray,
-                tmin: f32,
-                tmax: f32,
-                stats: &mut RayStats,
-            ) -> Option<Hit> {
-                with_box_test!(SlabRay::new(ray.origin, ray.direction), tmin, |t| {
-                    // SAFETY: the caller's promise (which includes AVX2 and FMA).
-                    let t = unsafe { Avx2::<_, true>::new(t) };
-                    self.closest(nodes, world, ray, t, tmin, tmax, stats)
-                })
-            }
-
-            /// One eye ray, walked as the paired walk walks each of its
-            /// two (the two-step octant test), so that it meets the same
-            /// boxes alone as beside another ray: the fused test's
-            /// rounding differs, and where a box face lies within it of
-            /// the interval's end the two forms disagree on the box.
+            /// One ray's closest hit. `FUSED`: the fused octant test (any
+            /// ray but an eye ray), or the two-step one the paired walk
+            /// runs, so that an eye ray walked alone meets the boxes it
+            /// meets beside another (the two round differently, and where
+            /// a box face lies within that rounding of the interval's end
+            /// they disagree on the box).
             ///
             /// # Safety
             /// The CPU must support the features this copy is compiled for.
             #[target_feature(enable = $features)]
             #[inline(never)]
-            unsafe fn $eye(
+            unsafe fn $intersect<const FUSED: bool>(
                 &self,
                 nodes: &[Node<8>],
                 world: &World,
@@ -1089,7 +1070,7 @@ macro_rules! wide_traversals {
             ) -> Option<Hit> {
                 with_box_test!(SlabRay::new(ray.origin, ray.direction), tmin, |t| {
                     // SAFETY: the caller's promise (which includes AVX2 and FMA).
-                    let t = unsafe { Avx2::<_, false>::new(t) };
+                    let t = unsafe { Avx2::<_, FUSED>::new(t) };
                     self.closest(nodes, world, ray, t, tmin, tmax, stats)
                 })
             }
@@ -1110,8 +1091,8 @@ macro_rules! wide_traversals {
                     // SAFETY: the caller's promise.
                     return unsafe {
                         [
-                            self.$eye(nodes, world, rays[0], tmin[0], tmax[0], stats),
-                            self.$eye(nodes, world, rays[1], tmin[1], tmax[1], stats),
+                            self.$intersect::<false>(nodes, world, rays[0], tmin[0], tmax[0], stats),
+                            self.$intersect::<false>(nodes, world, rays[1], tmin[1], tmax[1], stats),
                         ]
                     };
                 };
@@ -1147,13 +1128,7 @@ macro_rules! wide_traversals {
 }
 
 #[cfg(target_arch = "x86_64")]
-wide_traversals!(
-    intersect_avx2,
-    intersect_eye_avx2,
-    intersect_pair_avx2,
-    occluded_avx2,
-    "avx2,fma"
-);
+wide_traversals!(intersect_avx2, intersect_pair_avx2, occluded_avx2, "avx2,fma");
 // The same code with AVX-512's 32 vector registers (the 256-bit operations
 // in EVEX encoding): the ray's twelve box-test constants stay in registers
 // instead of being reloaded from the stack, and the compare goes straight
@@ -1162,7 +1137,6 @@ wide_traversals!(
 #[cfg(target_arch = "x86_64")]
 wide_traversals!(
     intersect_avx512,
-    intersect_eye_avx512,
     intersect_pair_avx512,
     occluded_avx512,
     "avx2,fma,avx512f,avx512vl"
@@ -1208,9 +1182,13 @@ impl Accelerator for Bvh {
             // SAFETY: 8-wide nodes are only built where the CPU has AVX2 and FMA,
             // and marked Avx512 only where it also has AVX-512 F and VL.
             #[cfg(target_arch = "x86_64")]
-            Nodes::Eight(nodes, Wide::Avx2) => unsafe { self.intersect_avx2(nodes, world, ray, tmin, tmax, stats) },
+            Nodes::Eight(nodes, Wide::Avx2) => unsafe {
+                self.intersect_avx2::<true>(nodes, world, ray, tmin, tmax, stats)
+            },
             #[cfg(target_arch = "x86_64")]
-            Nodes::Eight(nodes, Wide::Avx512) => unsafe { self.intersect_avx512(nodes, world, ray, tmin, tmax, stats) },
+            Nodes::Eight(nodes, Wide::Avx512) => unsafe {
+                self.intersect_avx512::<true>(nodes, world, ray, tmin, tmax, stats)
+            },
         }
     }
 
@@ -1220,10 +1198,12 @@ impl Accelerator for Bvh {
             Nodes::Four(nodes) => self.intersect_four(nodes, world, ray, tmin, tmax, stats),
             // SAFETY: as in `intersect`.
             #[cfg(target_arch = "x86_64")]
-            Nodes::Eight(nodes, Wide::Avx2) => unsafe { self.intersect_eye_avx2(nodes, world, ray, tmin, tmax, stats) },
+            Nodes::Eight(nodes, Wide::Avx2) => unsafe {
+                self.intersect_avx2::<false>(nodes, world, ray, tmin, tmax, stats)
+            },
             #[cfg(target_arch = "x86_64")]
             Nodes::Eight(nodes, Wide::Avx512) => unsafe {
-                self.intersect_eye_avx512(nodes, world, ray, tmin, tmax, stats)
+                self.intersect_avx512::<false>(nodes, world, ray, tmin, tmax, stats)
             },
         }
     }
