@@ -31,9 +31,10 @@ pub trait Accelerator: Sync {
     fn intersect(&self, world: &World, ray: &Ray, tmin: f32, tmax: f32, stats: &mut RayStats) -> Option<Hit>;
 
     /// The closest hit of an eye ray, found as [`Accelerator::intersect_pair`]
-    /// finds each of its two: the renderer traces every eye ray with one of
-    /// the two, so a ray's hit and statistics never depend on whether, or
-    /// beside which ray, it was walked. The same `t` as `intersect`, and
+    /// finds each of its two: the renderer traces every eye ray of a camera
+    /// whose rays it pairs with one of the two, so a ray's hit and
+    /// statistics never depend on whether, or beside which ray, it was
+    /// walked. The same `t` as `intersect`, and
     /// the same primitive but for exact ties; a structure may test its
     /// boxes in another (equally conservative) form for eye rays, so the
     /// count of tests may differ from `intersect`'s where a box's face lies
