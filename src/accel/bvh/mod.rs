@@ -151,14 +151,16 @@ pub struct Bvh {
     /// empty block more at the end, so every leaf block has a successor
     /// for [`Bvh::block_pair`].
     tri4: Vec<Tri4>,
-    /// Whether a ray with no hit yet asks for the lines of the entries it
+    /// Whether a one-ray walk with no hit yet (closest-hit, or any-hit,
+    /// which stops at its first) asks for the lines of the entries it
     /// pushes: only for structures of more than [`PREFETCH_ABOVE_BYTES`].
     prefetch_pushed: bool,
 }
 
 /// Structures larger than this (a last-level cache, about) prefetch what
 /// their walks push. On the 1M-triangle terrain (100 MB) bounce rays, which
-/// wait on memory at each step down, ran 3.5 to 7% faster with it; on the
+/// wait on memory at each step down, ran 3.5 to 7% faster with it (any-hit
+/// queries of the same rays 8 to 13%, of the sphere's 5 to 10%); on the
 /// 70k-triangle bunny (7 MB, in cache) bounce rays ran 1.5% slower, its
 /// prefetches only extra work.
 const PREFETCH_ABOVE_BYTES: usize = 32 << 20;
@@ -833,6 +835,10 @@ impl Bvh {
                     while mask != 0 {
                         let lane = mask.trailing_zeros() as usize;
                         mask &= mask - 1;
+                        // Until it stops, a shadow ray has no hit.
+                        if self.prefetch_pushed {
+                            self.prefetch(nodes, node.child[lane]);
+                        }
                         stack.push(node.child[lane]);
                     }
                     cur = node.child[first];
@@ -1283,9 +1289,9 @@ mod tests {
         }
     }
 
-    /// Prefetching what the walk pushes (on only above
+    /// Prefetching what the walks push (on only above
     /// [`PREFETCH_ABOVE_BYTES`], so forced here on a small terrain) changes
-    /// no hit and no count, in any walk.
+    /// no hit and no count, in any walk, closest-hit or any-hit.
     #[test]
     fn prefetching_walks_find_and_count_the_same() {
         let mut world = World::default();
@@ -1335,7 +1341,9 @@ mod tests {
                         [f32::INFINITY; 2],
                         s,
                     );
-                    [one, eye, two[0], two[1]].map(|h| h.map(|h| (h.prim, h.t.to_bits())))
+                    let blocked = [8.0, f32::INFINITY].map(|tmax| bvh.occluded(&world, a, 0.0, tmax, s));
+                    let hits = [one, eye, two[0], two[1]].map(|h| h.map(|h| (h.prim, h.t.to_bits())));
+                    (hits, blocked)
                 });
                 assert_eq!(found[0], found[1], "{a:?}");
                 assert_eq!(counts[0], counts[1], "{a:?}");
