@@ -823,6 +823,9 @@ impl Bvh {
         }
         let ray4 = Ray4::new(ray);
         let t_limit = widen(tmax, origin_slack(ray));
+        // Until it stops, a shadow ray has no hit: it prefetches what it
+        // pushes wherever the structure does.
+        let fetch = self.prefetch_pushed;
         let mut stack = Stack::<u32>::new();
         let mut cur = 0u32;
         loop {
@@ -835,8 +838,7 @@ impl Bvh {
                     while mask != 0 {
                         let lane = mask.trailing_zeros() as usize;
                         mask &= mask - 1;
-                        // Until it stops, a shadow ray has no hit.
-                        if self.prefetch_pushed {
+                        if fetch {
                             self.prefetch(nodes, node.child[lane]);
                         }
                         stack.push(node.child[lane]);
@@ -1181,37 +1183,42 @@ impl Bvh {
     }
 }
 
-impl Accelerator for Bvh {
-    fn intersect(&self, world: &World, ray: &Ray, tmin: f32, tmax: f32, stats: &mut RayStats) -> Option<Hit> {
+impl Bvh {
+    /// One ray's closest hit through the walk its nodes and the CPU call
+    /// for; `FUSED` picks the 8-wide octant test's form (see the
+    /// `wide_traversals!` entry point). The 4-wide walks have one form.
+    #[inline(always)]
+    fn closest_hit<const FUSED: bool>(
+        &self,
+        world: &World,
+        ray: &Ray,
+        tmin: f32,
+        tmax: f32,
+        stats: &mut RayStats,
+    ) -> Option<Hit> {
         match &self.nodes {
             Nodes::Four(nodes) => self.intersect_four(nodes, world, ray, tmin, tmax, stats),
             // SAFETY: 8-wide nodes are only built where the CPU has AVX2 and FMA,
             // and marked Avx512 only where it also has AVX-512 F and VL.
             #[cfg(target_arch = "x86_64")]
             Nodes::Eight(nodes, Wide::Avx2) => unsafe {
-                self.intersect_avx2::<true>(nodes, world, ray, tmin, tmax, stats)
+                self.intersect_avx2::<FUSED>(nodes, world, ray, tmin, tmax, stats)
             },
             #[cfg(target_arch = "x86_64")]
             Nodes::Eight(nodes, Wide::Avx512) => unsafe {
-                self.intersect_avx512::<true>(nodes, world, ray, tmin, tmax, stats)
+                self.intersect_avx512::<FUSED>(nodes, world, ray, tmin, tmax, stats)
             },
         }
     }
+}
+
+impl Accelerator for Bvh {
+    fn intersect(&self, world: &World, ray: &Ray, tmin: f32, tmax: f32, stats: &mut RayStats) -> Option<Hit> {
+        self.closest_hit::<true>(world, ray, tmin, tmax, stats)
+    }
 
     fn intersect_eye(&self, world: &World, ray: &Ray, tmin: f32, tmax: f32, stats: &mut RayStats) -> Option<Hit> {
-        match &self.nodes {
-            // The 4-wide walks test boxes one way, paired or not.
-            Nodes::Four(nodes) => self.intersect_four(nodes, world, ray, tmin, tmax, stats),
-            // SAFETY: as in `intersect`.
-            #[cfg(target_arch = "x86_64")]
-            Nodes::Eight(nodes, Wide::Avx2) => unsafe {
-                self.intersect_avx2::<false>(nodes, world, ray, tmin, tmax, stats)
-            },
-            #[cfg(target_arch = "x86_64")]
-            Nodes::Eight(nodes, Wide::Avx512) => unsafe {
-                self.intersect_avx512::<false>(nodes, world, ray, tmin, tmax, stats)
-            },
-        }
+        self.closest_hit::<false>(world, ray, tmin, tmax, stats)
     }
 
     fn intersect_pair(
