@@ -32,6 +32,7 @@ pub mod accel;
 pub mod cli;
 pub mod error;
 pub mod geometry;
+pub mod huge_pages;
 pub mod image;
 pub mod render;
 pub mod scene;

@@ -1,6 +1,11 @@
 //! The `gridtrace` binary: everything lives in the library; this only hands
 //! over the arguments and exits with the code the library chose.
 
+/// Large blocks (the structures, the mesh, the rays) in 2 MiB pages: see
+/// [`gridtrace::huge_pages`].
+#[global_allocator]
+static ALLOCATOR: gridtrace::huge_pages::HugePageAlloc = gridtrace::huge_pages::HugePageAlloc;
+
 fn main() {
     // Rust starts programs with SIGPIPE ignored, so printing to a closed
     // pipe (`gridtrace bench ... | head -3`) makes `println!` panic. Restore
