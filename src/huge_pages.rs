@@ -15,118 +15,236 @@
 
 use std::alloc::{GlobalAlloc, Layout, System};
 
-/// The size of a transparent huge page on x86-64.
+/// Blocks at least this large get mappings of their own, on 2 MiB
+/// boundaries, advised for huge pages; smaller ones go to the system
+/// allocator (rounding them to whole 2 MiB pages would waste more than a
+/// huge page saves).
+pub const HUGE_BLOCK_MIN: usize = 8 << 20;
+
+/// The size of a transparent huge page on x86-64 (and the usual one on
+/// AArch64 with 4 KiB base pages).
 const HUGE_PAGE: usize = 2 << 20;
 
-/// Blocks at least this large are aligned, sized and advised for huge
-/// pages. Smaller ones go to the system allocator untouched: rounding them
-/// would waste more than a huge page could save.
-pub const HUGE_BLOCK_MIN: usize = 4 * HUGE_PAGE;
-
-/// [`System`], except that a block of [`HUGE_BLOCK_MIN`] bytes or more
-/// starts on a 2 MiB boundary, spans whole 2 MiB pages, and is advised
-/// `MADV_HUGEPAGE` before anything touches it (the kernel picks the page
-/// size when a page is first faulted in, so the advice must come first).
+/// [`System`] for small blocks; on Linux, a large block
+/// ([`HUGE_BLOCK_MIN`] bytes or more) is an anonymous mapping of its own
+/// that starts on a 2 MiB boundary, spans whole 2 MiB pages, and is advised
+/// `MADV_HUGEPAGE` before anything touches it (the kernel picks a page's
+/// size when it first faults it in, so the advice must come first).
 ///
-/// Invariant: a block's layout is rounded the same way in `alloc`,
-/// `dealloc` and `realloc` ([`HugePageAlloc::system_layout`]), so the
-/// system allocator always frees a block with the layout it made it with.
-/// The advice is only a hint: where huge pages are off, or off Linux, the
-/// blocks are ordinary memory.
+/// Growing a large block moves its pages, never its bytes: `mremap` grows
+/// it in place, or moves its page tables onto a fresh aligned mapping
+/// (huge pages stay huge because both ends are aligned). So a growing
+/// `Vec` is never resident twice, as it would be if each growth copied.
+///
+/// Invariant: a large block of `size` bytes is exactly the mapping
+/// `[block, block + round_up(size, HUGE_PAGE))`, so `dealloc` and `realloc`
+/// know its extent from the caller's layout alone. The advice is only a
+/// hint: where huge pages are off the mapping is ordinary memory.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct HugePageAlloc;
 
-impl HugePageAlloc {
-    /// The layout the system allocator is asked for: the caller's own, or
-    /// for a large block its size rounded up to whole huge pages and its
-    /// alignment raised to one. `None` when the rounding overflows.
-    fn system_layout(layout: Layout) -> Option<Layout> {
-        if layout.size() < HUGE_BLOCK_MIN {
-            return Some(layout);
-        }
-        let size = layout.size().checked_next_multiple_of(HUGE_PAGE)?;
-        Layout::from_size_align(size, layout.align().max(HUGE_PAGE)).ok()
-    }
+/// Whether a block of this layout is one of ours: large, on Linux, and
+/// with an alignment a 2 MiB boundary satisfies.
+fn is_large(size: usize, align: usize) -> bool {
+    cfg!(target_os = "linux") && size >= HUGE_BLOCK_MIN && align <= HUGE_PAGE
 }
 
-// SAFETY: every block comes from `System` with the layout `system_layout`
-// gives, and goes back to it with the same layout; that layout is at least
-// as large and as aligned as the caller's, so the block satisfies it.
+// SAFETY: a small block is `System`'s from `alloc` to `dealloc`; a large
+// one is a mapping made by `map_aligned` whose extent the layout gives
+// (the invariant above), large enough and aligned for the caller's layout.
 unsafe impl GlobalAlloc for HugePageAlloc {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        let Some(sys) = Self::system_layout(layout) else {
-            return std::ptr::null_mut();
-        };
-        // SAFETY: `sys` has a non-zero size, as the caller's layout has.
-        let block = unsafe { System.alloc(sys) };
-        if layout.size() >= HUGE_BLOCK_MIN && !block.is_null() {
-            advise_huge(block, sys.size());
+        if is_large(layout.size(), layout.align()) {
+            return large::map_aligned(layout.size());
         }
-        block
+        // SAFETY: the caller's contract is `System`'s.
+        unsafe { System.alloc(layout) }
+    }
+
+    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
+        if is_large(layout.size(), layout.align()) {
+            // Fresh anonymous pages read as zero: no touch, no memset.
+            return large::map_aligned(layout.size());
+        }
+        // SAFETY: as above.
+        unsafe { System.alloc_zeroed(layout) }
     }
 
     unsafe fn dealloc(&self, block: *mut u8, layout: Layout) {
-        let sys = Self::system_layout(layout).expect("a layout that was allocated rounds without overflow");
-        // SAFETY: `block` was allocated by `alloc` with this layout, so by
-        // `System` with `sys`.
-        unsafe { System.dealloc(block, sys) }
+        if is_large(layout.size(), layout.align()) {
+            // SAFETY: `block` is our mapping of this size (the invariant).
+            return unsafe { large::unmap(block, layout.size()) };
+        }
+        // SAFETY: as above.
+        unsafe { System.dealloc(block, layout) }
     }
 
     unsafe fn realloc(&self, block: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        if layout.size() < HUGE_BLOCK_MIN && new_size < HUGE_BLOCK_MIN {
-            // SAFETY: small before and after, so `System` made the block
-            // with the caller's layout and may grow it in place.
+        let (old_large, new_large) = (
+            is_large(layout.size(), layout.align()),
+            is_large(new_size, layout.align()),
+        );
+        if old_large && new_large {
+            // SAFETY: `block` is our mapping of `layout.size()` bytes.
+            return unsafe { large::remap(block, layout.size(), new_size) };
+        }
+        if !old_large && !new_large {
+            // SAFETY: small before and after: `System`'s block throughout.
             return unsafe { System.realloc(block, layout, new_size) };
         }
-        // Into, out of or between large blocks: a fresh block (advised
-        // before the copy touches it), the contents, the old one freed.
+        // Across the threshold: a fresh block and a copy of at most
+        // HUGE_BLOCK_MIN bytes (the small side).
         // SAFETY: the caller guarantees `new_size` with `layout`'s
         // alignment is a valid layout.
         let new_layout = unsafe { Layout::from_size_align_unchecked(new_size, layout.align()) };
         // SAFETY: `new_layout` has a non-zero size.
-        let new_block = unsafe { self.alloc(new_layout) };
-        if !new_block.is_null() {
-            // SAFETY: both blocks hold at least the smaller size and are
-            // distinct allocations; the old one was ours with `layout`.
+        let moved = unsafe { self.alloc(new_layout) };
+        if !moved.is_null() {
+            // SAFETY: distinct live blocks, each at least this long; the old
+            // one is ours with `layout`.
             unsafe {
-                std::ptr::copy_nonoverlapping(block, new_block, layout.size().min(new_size));
+                std::ptr::copy_nonoverlapping(block, moved, layout.size().min(new_size));
                 self.dealloc(block, layout);
             }
         }
-        new_block
+        moved
     }
 }
 
-/// Asks the kernel to back `[start, start + len)` with huge pages.
-fn advise_huge(start: *mut u8, len: usize) {
-    #[cfg(target_os = "linux")]
-    // SAFETY: the range is one live block of ours; `madvise` with
-    // MADV_HUGEPAGE changes only how it is paged in, never its contents,
-    // and a refusal (huge pages off) leaves ordinary pages.
-    unsafe {
-        libc::madvise(start.cast(), len, libc::MADV_HUGEPAGE);
+/// The mapping of `size` bytes: whole huge pages.
+fn extent(size: usize) -> usize {
+    size.next_multiple_of(HUGE_PAGE)
+}
+
+#[cfg(target_os = "linux")]
+mod large {
+    use super::{HUGE_PAGE, extent};
+    use std::ptr::null_mut;
+
+    /// A fresh anonymous mapping of `extent(size)` bytes on a 2 MiB
+    /// boundary, advised for huge pages; null if the system refuses.
+    pub fn map_aligned(size: usize) -> *mut u8 {
+        let Some(len) = size.checked_next_multiple_of(HUGE_PAGE) else {
+            return null_mut();
+        };
+        let Some(padded) = len.checked_add(HUGE_PAGE) else {
+            return null_mut();
+        };
+        // SAFETY: a new private anonymous mapping overlaps nothing.
+        let raw = unsafe {
+            libc::mmap(
+                null_mut(),
+                padded,
+                libc::PROT_READ | libc::PROT_WRITE,
+                libc::MAP_PRIVATE | libc::MAP_ANONYMOUS | libc::MAP_NORESERVE,
+                -1,
+                0,
+            )
+        };
+        if raw == libc::MAP_FAILED {
+            return null_mut();
+        }
+        // Keep the aligned `len` bytes inside the padded mapping; give back
+        // the head and the tail (either may be empty).
+        let raw = raw as usize;
+        let start = raw.next_multiple_of(HUGE_PAGE);
+        // SAFETY: both ranges are ours, page-aligned and outside the kept
+        // block.
+        unsafe {
+            if start > raw {
+                libc::munmap(raw as *mut libc::c_void, start - raw);
+            }
+            let tail = raw + padded - (start + len);
+            if tail > 0 {
+                libc::munmap((start + len) as *mut libc::c_void, tail);
+            }
+            // A hint: refused (huge pages off), the pages stay 4 KiB.
+            libc::madvise(start as *mut libc::c_void, len, libc::MADV_HUGEPAGE);
+        }
+        start as *mut u8
     }
-    #[cfg(not(target_os = "linux"))]
-    let _ = (start, len);
+
+    /// Returns a block made by [`map_aligned`] for `size` bytes.
+    ///
+    /// # Safety
+    /// `block` is such a mapping, not used afterwards.
+    pub unsafe fn unmap(block: *mut u8, size: usize) {
+        // SAFETY (caller): the whole mapping is ours.
+        unsafe { libc::munmap(block.cast(), extent(size)) };
+    }
+
+    /// Resizes a block made by [`map_aligned`] from `old` to `new` bytes,
+    /// keeping its contents and its alignment; null (the block untouched)
+    /// if the system refuses.
+    ///
+    /// # Safety
+    /// `block` is such a mapping of `old` bytes.
+    pub unsafe fn remap(block: *mut u8, old: usize, new: usize) -> *mut u8 {
+        let (old_len, Some(new_len)) = (extent(old), new.checked_next_multiple_of(HUGE_PAGE)) else {
+            return null_mut();
+        };
+        if new_len <= old_len {
+            if new_len < old_len {
+                // SAFETY (caller): the tail is ours and holds nothing kept.
+                unsafe { libc::munmap(block.add(new_len).cast(), old_len - new_len) };
+            }
+            return block;
+        }
+        // SAFETY (caller): growing our own mapping where the address
+        // space after it is free (no MREMAP_MAYMOVE: fails rather than
+        // move).
+        let grown = unsafe { libc::mremap(block.cast(), old_len, new_len, 0) };
+        if grown != libc::MAP_FAILED {
+            // SAFETY: the grown part is ours and not yet touched.
+            unsafe { libc::madvise(block.add(old_len).cast(), new_len - old_len, libc::MADV_HUGEPAGE) };
+            return block;
+        }
+        // Elsewhere: a fresh aligned mapping, then the old pages moved onto
+        // its start (MREMAP_FIXED replaces what is there), page tables and
+        // all; the rest of the fresh mapping stays fresh.
+        let fresh = map_aligned(new);
+        if fresh.is_null() {
+            return null_mut();
+        }
+        // SAFETY (caller and `map_aligned`): both mappings are ours, both
+        // ranges page-aligned, and they do not overlap.
+        let moved = unsafe {
+            libc::mremap(
+                block.cast(),
+                old_len,
+                old_len,
+                libc::MREMAP_MAYMOVE | libc::MREMAP_FIXED,
+                fresh as *mut libc::c_void,
+            )
+        };
+        if moved == libc::MAP_FAILED {
+            // SAFETY: `fresh` is ours and unused; the old block is intact.
+            unsafe { libc::munmap(fresh.cast(), new_len) };
+            return null_mut();
+        }
+        fresh
+    }
+}
+
+/// Off Linux no block is large ([`is_large`]), so these are never called.
+#[cfg(not(target_os = "linux"))]
+mod large {
+    pub fn map_aligned(_: usize) -> *mut u8 {
+        unreachable!("large blocks are Linux's")
+    }
+    pub unsafe fn unmap(_: *mut u8, _: usize) {
+        unreachable!("large blocks are Linux's")
+    }
+    pub unsafe fn remap(_: *mut u8, _: usize, _: usize) -> *mut u8 {
+        unreachable!("large blocks are Linux's")
+    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
 
-    #[test]
-    fn large_blocks_are_whole_aligned_huge_pages_and_small_ones_untouched() {
-        let small = Layout::from_size_align(HUGE_BLOCK_MIN - 1, 8).unwrap();
-        assert_eq!(HugePageAlloc::system_layout(small), Some(small));
-        let large = Layout::from_size_align(HUGE_BLOCK_MIN + 1, 16).unwrap();
-        let sys = HugePageAlloc::system_layout(large).unwrap();
-        assert_eq!((sys.size(), sys.align()), (HUGE_BLOCK_MIN + HUGE_PAGE, HUGE_PAGE));
-        let huge_align = Layout::from_size_align(HUGE_BLOCK_MIN, 2 * HUGE_PAGE).unwrap();
-        assert_eq!(HugePageAlloc::system_layout(huge_align).unwrap().align(), 2 * HUGE_PAGE);
-        let overflow = Layout::from_size_align(isize::MAX as usize - 64, 8).unwrap();
-        assert_eq!(HugePageAlloc::system_layout(overflow), None);
-    }
-
+    #[cfg(target_os = "linux")]
     #[test]
     fn blocks_keep_their_contents_across_growth_into_and_out_of_large() {
         let a = HugePageAlloc;
@@ -136,22 +254,82 @@ mod tests {
         unsafe {
             let p = a.alloc(small);
             fill(p, small.size());
-            // Small into large: aligned to a huge page, contents kept.
+            // Small into large, large to larger, then back to small; the
+            // caller's alignment kept throughout.
             let big = HUGE_BLOCK_MIN + 12345;
             let q = a.realloc(p, small, big);
-            assert!(!q.is_null());
-            assert_eq!(q as usize % HUGE_PAGE, 0);
+            assert!(!q.is_null() && (q as usize).is_multiple_of(HUGE_PAGE));
             assert!(check(q, small.size()));
             fill(q, big);
-            // Large to larger, then back to small.
+            // Growth where the address space after the block is taken (a
+            // guard page there): the pages move to a fresh aligned mapping.
+            let after = q as usize + extent(big);
+            let guard = libc::mmap(
+                after as *mut libc::c_void,
+                4096,
+                libc::PROT_NONE,
+                libc::MAP_PRIVATE | libc::MAP_ANONYMOUS | libc::MAP_FIXED_NOREPLACE,
+                -1,
+                0,
+            );
+            assert_eq!(guard as usize, after, "the guard page lands right after the block");
             let big_layout = Layout::from_size_align(big, 64).unwrap();
             let r = a.realloc(q, big_layout, 2 * big);
-            assert_eq!(r as usize % HUGE_PAGE, 0);
+            libc::munmap(guard, 4096);
+            assert!(!r.is_null() && r != q && (r as usize).is_multiple_of(HUGE_PAGE));
             assert!(check(r, big));
-            let s = a.realloc(r, Layout::from_size_align(2 * big, 64).unwrap(), 1000);
+            fill(r, 2 * big);
+            // Shrunk in place, then grown in place into the space the
+            // shrink gave back.
+            let two = Layout::from_size_align(2 * big, 64).unwrap();
+            let shrunk = a.realloc(r, two, big);
+            assert_eq!(shrunk, r);
+            let regrown = a.realloc(shrunk, big_layout, 2 * big);
+            assert_eq!(regrown, r);
+            assert!(check(regrown, big));
+            fill(regrown, 2 * big);
+            let r = regrown;
+            let s = a.realloc(r, two, 1000);
+            assert!(!s.is_null() && (s as usize).is_multiple_of(64));
             assert!(check(s, 1000));
-            assert_eq!(s as usize % 64, 0);
             a.dealloc(s, Layout::from_size_align(1000, 64).unwrap());
+            let z = a.alloc_zeroed(big_layout);
+            assert!((z as usize).is_multiple_of(HUGE_PAGE));
+            assert!((0..big).all(|i| *z.add(i) == 0));
+            a.dealloc(z, big_layout);
+        }
+    }
+
+    #[cfg(target_os = "linux")]
+    #[test]
+    fn a_large_block_is_advised_and_a_small_one_is_not() {
+        // The advice shows in /proc/self/smaps as the mapping's `hg` flag
+        // (VM_HUGEPAGE), whatever the system's huge-page setting.
+        let advised = |p: *mut u8| {
+            let smaps = std::fs::read_to_string("/proc/self/smaps").unwrap();
+            let addr = p as usize;
+            let mut inside = false;
+            for line in smaps.lines() {
+                if let Some((range, _)) = line.split_once(' ')
+                    && let Some((lo, hi)) = range.split_once('-')
+                    && let (Ok(lo), Ok(hi)) = (usize::from_str_radix(lo, 16), usize::from_str_radix(hi, 16))
+                {
+                    inside = (lo..hi).contains(&addr);
+                } else if inside && let Some(flags) = line.strip_prefix("VmFlags:") {
+                    return flags.split_whitespace().any(|f| f == "hg");
+                }
+            }
+            panic!("block {addr:#x} not in any mapping");
+        };
+        let a = HugePageAlloc;
+        let large = Layout::from_size_align(HUGE_BLOCK_MIN, 64).unwrap();
+        let small = Layout::from_size_align(HUGE_BLOCK_MIN / 2, 64).unwrap();
+        unsafe {
+            let (l, s) = (a.alloc(large), a.alloc(small));
+            assert!(advised(l), "a block of HUGE_BLOCK_MIN bytes is advised");
+            assert!(!advised(s), "a block under HUGE_BLOCK_MIN is not");
+            a.dealloc(l, large);
+            a.dealloc(s, small);
         }
     }
 }

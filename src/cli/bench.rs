@@ -165,6 +165,17 @@ pub fn peak_rss_mib() -> Option<f64> {
     Some(kb / 1024.0)
 }
 
+/// MiB of the process's memory in transparent huge pages now, from /proc
+/// (Linux): whether the structures got the 2 MiB pages the binary's
+/// allocator asks for ([`crate::huge_pages`]), which depends on the
+/// system's setting and on free contiguous memory.
+pub fn huge_pages_mib() -> Option<f64> {
+    let rollup = std::fs::read_to_string("/proc/self/smaps_rollup").ok()?;
+    let line = rollup.lines().find(|l| l.starts_with("AnonHugePages:"))?;
+    let kb: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb / 1024.0)
+}
+
 fn median(v: &mut [f64]) -> f64 {
     v.sort_by(f64::total_cmp);
     let n = v.len();
@@ -444,8 +455,10 @@ pub fn run_bench(words: &[String]) -> Result<()> {
             if paired { "yes" } else { "no" }
         );
     }
+    // Read while the mesh, the structure and the rays are all alive.
+    let huge = huge_pages_mib().map_or(String::new(), |mib| format!(" huge_pages_mib={mib:.1}"));
     if let Some(rss) = peak_rss_mib() {
-        println!("memory peak_rss_mib={rss:.1}");
+        println!("memory peak_rss_mib={rss:.1}{huge}");
     }
     Ok(())
 }
