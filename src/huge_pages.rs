@@ -261,8 +261,9 @@ mod tests {
             assert!(!q.is_null() && (q as usize).is_multiple_of(HUGE_PAGE));
             assert!(check(q, small.size()));
             fill(q, big);
-            // Growth where the address space after the block is taken (a
-            // guard page there): the pages move to a fresh aligned mapping.
+            // Growth where the address space after the block is taken: a
+            // guard page there, unless something (another test's memory)
+            // already is. The pages must move to a fresh aligned mapping.
             let after = q as usize + extent(big);
             let guard = libc::mmap(
                 after as *mut libc::c_void,
@@ -272,10 +273,17 @@ mod tests {
                 -1,
                 0,
             );
-            assert_eq!(guard as usize, after, "the guard page lands right after the block");
+            let guarded = guard != libc::MAP_FAILED;
+            assert!(
+                guard as usize == after
+                    || !guarded && std::io::Error::last_os_error().raw_os_error() == Some(libc::EEXIST),
+                "the guard page lands right after the block, or that page is already taken"
+            );
             let big_layout = Layout::from_size_align(big, 64).unwrap();
             let r = a.realloc(q, big_layout, 2 * big);
-            libc::munmap(guard, 4096);
+            if guarded {
+                libc::munmap(guard, 4096);
+            }
             assert!(!r.is_null() && r != q && (r as usize).is_multiple_of(HUGE_PAGE));
             assert!(check(r, big));
             fill(r, 2 * big);
