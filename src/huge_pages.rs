@@ -7,8 +7,9 @@
 //! not hold (its second level reaches about 6 MiB), so each step waits on
 //! a page walk as well as on the line. With 2 MiB pages the whole
 //! structure fits in the TLB. Where the system's setting is `madvise`
-//! (Debian's default, and this machine's) nothing gets huge pages unless it
-//! asks, so without this Embree's trees sit in huge pages and ours do not.
+//! (this machine's: `/sys/kernel/mm/transparent_hugepage/enabled`) nothing
+//! gets huge pages unless it asks, so without this Embree's trees sit in
+//! huge pages and ours do not.
 //!
 //! The library does not install it: the choice of allocator belongs to the
 //! program, and the `gridtrace` binary makes it.
