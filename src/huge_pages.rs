@@ -191,13 +191,13 @@ mod large {
             }
             return block;
         }
+        // In place, the mapping grows as itself, so its advice covers the
+        // new part (the test checks the flag to the block's end).
         // SAFETY (caller): growing our own mapping where the address
         // space after it is free (no MREMAP_MAYMOVE: fails rather than
         // move).
         let grown = unsafe { libc::mremap(block.cast(), old_len, new_len, 0) };
         if grown != libc::MAP_FAILED {
-            // SAFETY: the grown part is ours and not yet touched.
-            unsafe { libc::madvise(block.add(old_len).cast(), new_len - old_len, libc::MADV_HUGEPAGE) };
             return block;
         }
         // Elsewhere: a fresh aligned mapping, then the old pages moved onto
@@ -337,7 +337,13 @@ mod tests {
             let (l, s) = (a.alloc(large), a.alloc(small));
             assert!(advised(l), "a block of HUGE_BLOCK_MIN bytes is advised");
             assert!(!advised(s), "a block under HUGE_BLOCK_MIN is not");
-            a.dealloc(l, large);
+            // Grown (in place or moved), the new part is advised too.
+            let g = a.realloc(l, large, 3 * HUGE_BLOCK_MIN);
+            assert!(
+                advised(g.add(3 * HUGE_BLOCK_MIN - 1)),
+                "a grown block is advised to its end"
+            );
+            a.dealloc(g, Layout::from_size_align(3 * HUGE_BLOCK_MIN, 64).unwrap());
             a.dealloc(s, small);
         }
     }

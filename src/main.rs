@@ -1,5 +1,6 @@
-//! The `gridtrace` binary: everything lives in the library; this only hands
-//! over the arguments and exits with the code the library chose.
+//! The `gridtrace` binary: everything lives in the library; this only
+//! chooses the allocator, hands over the arguments and exits with the code
+//! the library chose.
 
 /// Large blocks (the structures, the mesh, the rays) in 2 MiB pages: see
 /// [`gridtrace::huge_pages`].

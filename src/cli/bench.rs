@@ -159,10 +159,7 @@ fn process_cpu_seconds() -> f64 {
 
 /// Peak resident set size in MiB, from /proc (Linux).
 pub fn peak_rss_mib() -> Option<f64> {
-    let status = std::fs::read_to_string("/proc/self/status").ok()?;
-    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
-    let kb: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
-    Some(kb / 1024.0)
+    proc_mib("/proc/self/status", "VmHWM:")
 }
 
 /// MiB of the process's memory in transparent huge pages now, from /proc
@@ -170,8 +167,13 @@ pub fn peak_rss_mib() -> Option<f64> {
 /// allocator asks for ([`crate::huge_pages`]), which depends on the
 /// system's setting and on free contiguous memory.
 pub fn huge_pages_mib() -> Option<f64> {
-    let rollup = std::fs::read_to_string("/proc/self/smaps_rollup").ok()?;
-    let line = rollup.lines().find(|l| l.starts_with("AnonHugePages:"))?;
+    proc_mib("/proc/self/smaps_rollup", "AnonHugePages:")
+}
+
+/// The `key  N kB` line of a /proc file, in MiB.
+fn proc_mib(file: &str, key: &str) -> Option<f64> {
+    let text = std::fs::read_to_string(file).ok()?;
+    let line = text.lines().find(|l| l.starts_with(key))?;
     let kb: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
     Some(kb / 1024.0)
 }
