@@ -17,6 +17,19 @@ use crate::geometry::Ray;
 use crate::stats::RayStats;
 use crate::world::{Hit, World};
 
+/// Whether the CPU runs the BVH's AVX2 copy of its 8-wide walks: AVX2 and
+/// FMA, and the bit-manipulation sets the copy is also compiled with
+/// (BMI1, BMI2, LZCNT, POPCNT; every Intel and AMD CPU with AVX2 has them).
+#[cfg(target_arch = "x86_64")]
+pub(crate) fn cpu_has_avx2_wide() -> bool {
+    std::arch::is_x86_feature_detected!("avx2")
+        && std::arch::is_x86_feature_detected!("fma")
+        && std::arch::is_x86_feature_detected!("bmi1")
+        && std::arch::is_x86_feature_detected!("bmi2")
+        && std::arch::is_x86_feature_detected!("lzcnt")
+        && std::arch::is_x86_feature_detected!("popcnt")
+}
+
 /// Whether the CPU runs the AVX-512 copies of the hot loops (F and VL: the
 /// 256-bit operations in EVEX encoding, with 32 vector registers).
 #[cfg(target_arch = "x86_64")]

@@ -542,10 +542,11 @@ fn collapse<const W: usize>(
 }
 
 impl Bvh {
-    /// Builds 8-wide nodes where the CPU has AVX2 and FMA, 4-wide otherwise.
+    /// Builds 8-wide nodes where the CPU runs their AVX2 copy
+    /// ([`super::cpu_has_avx2_wide`]), 4-wide otherwise.
     pub fn build(world: &World) -> Bvh {
         #[cfg(target_arch = "x86_64")]
-        if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
+        if super::cpu_has_avx2_wide() {
             let (nodes, prims, tri4) = Self::build_nodes::<8>(world);
             let wide = if super::cpu_has_avx512() {
                 Wide::Avx512
@@ -1136,7 +1137,20 @@ macro_rules! wide_traversals {
 }
 
 #[cfg(target_arch = "x86_64")]
-wide_traversals!(intersect_avx2, intersect_pair_avx2, occluded_avx2, "avx2,fma");
+// With BMI1, BMI2 and LZCNT too, LLVM takes a child out of the hit mask
+// with `blsr` and shifts with `shlx`: on the AMD EPYC (Zen 3, which runs
+// this copy) 1.6% fewer instructions per terrain bounce ray (1094 -> 1076
+// in the walk, callgrind) and 2.2% per primary ray (860 -> 841);
+// interleaved best of three, one thread, both orders: primary rays 1.3 to
+// 2.5% faster, terrain bounce 4.5 and 5.4%, sphere bounce +5.6 and -2.1%,
+// bunny bounce -1.2 and +0.6%. The same hits. The AVX-512 copy below
+// keeps its own set: this was measured only where this copy runs.
+wide_traversals!(
+    intersect_avx2,
+    intersect_pair_avx2,
+    occluded_avx2,
+    "avx2,fma,bmi1,bmi2,lzcnt,popcnt"
+);
 // The same code with AVX-512's 32 vector registers (the 256-bit operations
 // in EVEX encoding): the ray's twelve box-test constants stay in registers
 // instead of being reloaded from the stack, and the compare goes straight
@@ -1198,7 +1212,8 @@ impl Bvh {
     ) -> Option<Hit> {
         match &self.nodes {
             Nodes::Four(nodes) => self.intersect_four(nodes, world, ray, tmin, tmax, stats),
-            // SAFETY: 8-wide nodes are only built where the CPU has AVX2 and FMA,
+            // SAFETY: 8-wide nodes are only built where the CPU has AVX2, FMA and
+            // the bit-manipulation sets (`cpu_has_avx2_wide`),
             // and marked Avx512 only where it also has AVX-512 F and VL.
             #[cfg(target_arch = "x86_64")]
             Nodes::Eight(nodes, Wide::Avx2) => unsafe {
