@@ -277,16 +277,16 @@ fn check_scene(prims: &[Prim], cells: [u32; 3], rays: &[(Ray, f32)]) -> Result<(
 fn check_pairs(accel: &dyn Accelerator, world: &World, rays: &[(Ray, f32)]) -> Result<(), TestCaseError> {
     for w in rays.windows(2) {
         let ((a, ta), (b, tb)) = (w[0], w[1]);
-        let near = a.direction + 0.05 * b.direction;
+        let near = a.direction() + 0.05 * b.direction();
         let near = if near.length_squared() > 1e-6 {
             near
         } else {
-            a.direction
+            a.direction()
         };
         let pairs = [
             (a, b, ta, tb),
-            (a, Ray::new(a.origin, b.direction), ta, ta),
-            (a, Ray::new(a.origin, near), ta, ta),
+            (a, Ray::new(a.origin(), b.direction()), ta, ta),
+            (a, Ray::new(a.origin(), near), ta, ta),
         ];
         for (a, b, ta, tb) in pairs {
             let tmax = [f32::INFINITY, 4.0];

@@ -42,9 +42,9 @@ pub struct Sphere {
 impl Sphere {
     #[inline]
     pub fn intersect(&self, ray: &Ray, tmin: f32, tmax: f32) -> Option<f32> {
-        let oc = ray.origin - self.center;
-        let a = ray.direction.length_squared();
-        let h = ray.direction.dot(oc);
+        let oc = ray.origin() - self.center;
+        let a = ray.direction().length_squared();
+        let h = ray.direction().dot(oc);
         let c = oc.length_squared() - self.radius * self.radius;
         nearest_quadratic_root(a, h, c, tmin, tmax)
     }
@@ -106,8 +106,8 @@ impl Ellipsoid {
 
     fn ray_in_object_space(&self, ray: &Ray) -> Ray {
         Ray::new(
-            self.object_from_world.transform_point3(ray.origin),
-            self.object_from_world.transform_vector3(ray.direction),
+            self.object_from_world.transform_point3(ray.origin()),
+            self.object_from_world.transform_vector3(ray.direction()),
         )
     }
 
@@ -141,11 +141,11 @@ impl Plane {
 
     #[inline]
     pub fn intersect(&self, ray: &Ray, tmin: f32, tmax: f32) -> Option<f32> {
-        let denom = self.normal.dot(ray.direction);
+        let denom = self.normal.dot(ray.direction());
         if denom == 0.0 {
             return None;
         }
-        let t = (self.offset - self.normal.dot(ray.origin)) / denom;
+        let t = (self.offset - self.normal.dot(ray.origin())) / denom;
         (t > tmin && t < tmax).then_some(t)
     }
 }
@@ -189,19 +189,19 @@ impl Triangle {
     /// call this same routine, so they agree with each other.
     #[inline(always)]
     pub fn intersect(&self, ray: &Ray, tmin: f32, tmax: f32) -> Option<f32> {
-        let p = ray.direction.cross(self.e2);
+        let p = ray.direction().cross(self.e2);
         let det = self.e1.dot(p);
         if det == 0.0 {
             return None;
         }
         let inv_det = 1.0 / det;
-        let s = ray.origin - self.v0;
+        let s = ray.origin() - self.v0;
         let u = s.dot(p) * inv_det;
         if !(0.0..=1.0).contains(&u) {
             return None;
         }
         let q = s.cross(self.e1);
-        let v = ray.direction.dot(q) * inv_det;
+        let v = ray.direction().dot(q) * inv_det;
         if v < 0.0 || u + v > 1.0 {
             return None;
         }

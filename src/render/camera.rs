@@ -108,7 +108,7 @@ mod tests {
         assert!((cam.horizontal - Vec3::X).length() < 1e-6);
         // The image corner at x = 0.5 is 45 degrees off axis.
         let r = cam.ray(0.5, 0.0);
-        assert!((r.direction - Vec3::new(1.0, 0.0, -1.0).normalize()).length() < 1e-6);
+        assert!((r.direction() - Vec3::new(1.0, 0.0, -1.0).normalize()).length() < 1e-6);
         assert_eq!(cam.tmin(), 0.0);
         // Every eye ray leaves the centre, bit for bit (what lets the
         // renderer hand neighbouring eye rays to the BVH as a pair).
@@ -125,8 +125,8 @@ mod tests {
             size: 4.0,
         });
         let r = cam.ray(0.5, -0.25);
-        assert_eq!(r.direction, Vec3::NEG_Z);
-        assert!((r.origin - Vec3::new(2.0, -1.0, 10.0)).length() < 1e-6);
+        assert_eq!(r.direction(), Vec3::NEG_Z);
+        assert!((r.origin() - Vec3::new(2.0, -1.0, 10.0)).length() < 1e-6);
         assert_eq!(cam.tmin(), f32::NEG_INFINITY);
         assert!(!cam.rays_share_origin());
     }

@@ -129,7 +129,7 @@ impl Tracer<'_> {
 
     fn shade(&self, ray: &Ray, hit: &Hit, depth: u32, weight: f32, ior: f32, stats: &mut RayStats) -> Vec3 {
         let p = ray.at(hit.t);
-        let d = ray.direction;
+        let d = ray.direction();
         let geometric = self.world.normal_at(hit, ray);
         let n = if self.options.shade_back && geometric.dot(d) > 0.0 {
             -geometric

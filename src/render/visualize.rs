@@ -58,7 +58,7 @@ pub fn render_grid(
                 continue;
             }
             let normal = if step.entered_normal == Vec3::ZERO {
-                -ray.direction
+                -ray.direction()
             } else {
                 step.entered_normal
             };

@@ -119,6 +119,7 @@ fn leaf_range(e: u32) -> (usize, usize) {
 /// (no square root) only makes it larger.
 #[inline(always)]
 pub(crate) fn origin_slack(ray: &Ray) -> f32 {
+    let ray = ray.read_whole();
     ray.origin.abs().max_element() * (32.0 * f32::EPSILON) / ray.direction.abs().max_element()
 }
 
@@ -1042,7 +1043,7 @@ fn walkable_together(rays: [&Ray; 2], tmin: [f32; 2]) -> Option<[SlabRay; 2]> {
     if rays[0].origin != rays[1].origin {
         return None;
     }
-    let slabs = [0, 1].map(|k| SlabRay::new(rays[k].origin, rays[k].direction));
+    let slabs = [0, 1].map(|k| SlabRay::of(rays[k]));
     let fits = |k: usize| slabs[k].takes_octant_test(tmin[k]);
     (fits(0) && fits(1) && slabs[0].octant() == slabs[1].octant()).then_some(slabs)
 }
@@ -1077,7 +1078,7 @@ macro_rules! wide_traversals {
                 tmax: f32,
                 stats: &mut RayStats,
             ) -> Option<Hit> {
-                with_box_test!(SlabRay::new(ray.origin, ray.direction), tmin, |t| {
+                with_box_test!(SlabRay::of(ray), tmin, |t| {
                     // SAFETY: the caller's promise (which includes AVX2 and FMA).
                     let t = unsafe { Avx2::<_, FUSED>::new(t) };
                     self.closest(nodes, world, ray, t, tmin, tmax, stats)
@@ -1126,7 +1127,7 @@ macro_rules! wide_traversals {
                 tmax: f32,
                 stats: &mut RayStats,
             ) -> bool {
-                with_box_test!(SlabRay::new(ray.origin, ray.direction), tmin, |t| {
+                with_box_test!(SlabRay::of(ray), tmin, |t| {
                     // SAFETY: the caller's promise (which includes AVX2 and FMA).
                     let t = unsafe { Avx2::<_, true>::new(t) };
                     self.any(nodes, world, ray, t, tmin, tmax, stats)
@@ -1178,7 +1179,7 @@ impl Bvh {
         tmax: f32,
         stats: &mut RayStats,
     ) -> Option<Hit> {
-        with_box_test!(SlabRay::new(ray.origin, ray.direction), tmin, |t| self
+        with_box_test!(SlabRay::of(ray), tmin, |t| self
             .closest(nodes, world, ray, t, tmin, tmax, stats))
     }
 
@@ -1192,7 +1193,7 @@ impl Bvh {
         tmax: f32,
         stats: &mut RayStats,
     ) -> bool {
-        with_box_test!(SlabRay::new(ray.origin, ray.direction), tmin, |t| self
+        with_box_test!(SlabRay::of(ray), tmin, |t| self
             .any(nodes, world, ray, t, tmin, tmax, stats))
     }
 }
@@ -1358,7 +1359,7 @@ mod tests {
                     let eye = bvh.intersect_eye(&world, a, 0.0, f32::INFINITY, s);
                     let two = bvh.intersect_pair(
                         &world,
-                        [a, &Ray::new(a.origin, b.direction)],
+                        [a, &Ray::new(a.origin(), b.direction())],
                         [0.0; 2],
                         [f32::INFINITY; 2],
                         s,

@@ -137,6 +137,14 @@ impl SlabRay {
         }
     }
 
+    /// [`SlabRay::new`] for `ray`, read as two whole words
+    /// ([`Ray::read_whole`]).
+    #[inline(always)]
+    pub fn of(ray: &crate::geometry::Ray) -> Self {
+        let ray = ray.read_whole();
+        SlabRay::new(ray.origin(), ray.direction())
+    }
+
     /// True when the octant test applies to this ray over an interval
     /// starting at `tmin`: no zero direction component, and no part of the
     /// interval behind the origin (where the octant test's widening of the

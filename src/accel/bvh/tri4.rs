@@ -148,7 +148,7 @@ impl Tri4 {
             let rows = |a: &[[f32; 4]; 3], b: &[[f32; 4]; 3]| {
                 [0, 1, 2].map(|k| _mm256_loadu2_m128(b[k].as_ptr(), a[k].as_ptr()))
             };
-            let splat = |v: &glam::Vec3| [&v.x, &v.y, &v.z].map(|c| _mm256_broadcast_ss(c));
+            let splat = |v: &glam::Vec3A| [&v.x, &v.y, &v.z].map(|c| _mm256_broadcast_ss(c));
             let (t, mask) = lanes::moller::<__m256>(
                 rows(&a.v0, &b.v0),
                 rows(&a.e1, &b.e1),
@@ -379,6 +379,8 @@ impl Ray4 {
         #[cfg(target_arch = "x86_64")]
         {
             use std::arch::x86_64::_mm_set1_ps;
+            // Lanes of the ray's two whole words, in registers: see `Ray`.
+            let ray = ray.read_whole();
             // SAFETY: SSE is part of the x86_64 baseline.
             unsafe {
                 Ray4 {

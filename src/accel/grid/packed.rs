@@ -54,7 +54,7 @@ const GENERAL_FORM: u8 = 8;
 impl<'a> CellRay<'a> {
     #[inline(always)]
     pub fn new(ray: &'a Ray, tmin: f32) -> Self {
-        let slab = SlabRay::new(ray.origin, ray.direction);
+        let slab = SlabRay::of(ray);
         CellRay {
             ray,
             slab,
