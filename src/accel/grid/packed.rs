@@ -564,60 +564,11 @@ impl Level {
             #[inline(always)]
             |c, t_exit| {
                 cells += 1;
-                if !self.is_occupied(c) {
-                    return t_near <= t_exit;
-                }
-                let (here, next) = (self.cells[c], self.cells[c + 1]);
-                if here.child != NO_CHILD {
-                    let mut t_child = t_near;
-                    self.children[here.child as usize].closest(world, r, tmin, &mut t_child, best, counts, stats);
-                    t_near = t_child;
-                }
-                let end = next.block as usize;
-                let t_cur = std::cell::Cell::new(t_near);
-                let mut found = |b: usize, lane: usize, t: f32| {
-                    t_cur.set(t);
-                    *best = Some(Hit {
-                        t,
-                        prim: PrimRef::new(Shape::Triangle, self.block_tris[b][lane] as usize),
-                    });
-                };
-                self.for_blocks_met::<PAIRS>(
-                    here,
-                    next,
-                    r,
-                    tmin,
-                    #[inline(always)]
-                    || t_cur.get(),
-                    #[inline(always)]
-                    |blocks| {
-                        match blocks {
-                            Blocks::One(b) => {
-                                tests += self.lanes_of(b, end);
-                                if let Some((lane, t)) = self.blocks[b].nearest(&r.ray4, tmin, t_cur.get()) {
-                                    found(b, lane, t);
-                                }
-                            }
-                            Blocks::Two(a, b) => {
-                                tests += self.lanes_of(a, end) + self.lanes_of(b, end);
-                                // SAFETY: pairs come only in the AVX-512 copy.
-                                let (t, mask) = unsafe { self.test_pair(a, b, r, tmin, t_cur.get()) };
-                                // On a tie the lowest lane, `a`'s: a hit in `b`
-                                // tested after `a` would have to be nearer.
-                                if let Some((lane, t)) = nearest_lane(&t, mask) {
-                                    found(if lane < 4 { a } else { b }, lane % 4, t);
-                                }
-                            }
-                        }
-                        false
-                    },
-                );
-                t_near = t_cur.get();
-                for &p in &self.others[here.other as usize..next.other as usize] {
-                    if let Some(t) = world.intersect_prim(p, r.ray, tmin, t_near, stats) {
-                        t_near = t;
-                        *best = Some(Hit { t, prim: p });
-                    }
+                if self.is_occupied(c) {
+                    // SAFETY: `PAIRS` only in the AVX-512 copy (`closest_avx512`).
+                    t_near = unsafe {
+                        self.closest_in_cell_out::<PAIRS>(world, r, tmin, c, t_near, best, counts, &mut tests, stats)
+                    };
                 }
                 t_near <= t_exit
             },
@@ -625,6 +576,160 @@ impl Level {
         *t_best = t_near;
         counts[0] += cells;
         counts[1] += tests;
+    }
+
+    /// One occupied cell of [`Level::closest_walk`]: its nearest hit
+    /// nearer than `t_near`, through the out-of-line copy of
+    /// [`Level::closest_in_cell`] that fits the walk's.
+    ///
+    /// Out of line, the cell test leaves the registers to the walk: inlined
+    /// into it, LLVM kept the walk's crossing distances on the stack, and
+    /// each step over an empty cell loaded them back and stored the one it
+    /// advanced. Now a step over an empty cell touches no stack, and only
+    /// an occupied cell pays for the call (its spills around it). Same
+    /// hits, sums of t and counts. Interleaved on the Zen 3, one thread,
+    /// change over the code before (best / median, then with the change
+    /// run first): primary rays terrain 1.05 / 1.05 and 1.06 / 1.06,
+    /// sphere 1.09 / 1.10 and 1.07 / 1.07, bunny 1.07 / 1.17 and 1.03 /
+    /// 1.05; bounce rays terrain 1.10 / 1.10 and 1.17 / 1.07, sphere 1.11
+    /// / 1.11 and 1.11 / 1.11, bunny 1.01 / 0.98; the nested grid on the
+    /// stadium 1.04 (primary) and 1.14 (bounce). 2.3% fewer instructions
+    /// on the 512x512 terrain eye rays (callgrind: 1,484M to 1,451M). The
+    /// any-hit walk, which stops at its first hit, kept its inlined test:
+    /// the same change there measured 0.95 to 1.08, noise.
+    ///
+    /// # Safety
+    /// `PAIRS` only in the AVX-512 copy, where the CPU has its features.
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    unsafe fn closest_in_cell_out<const PAIRS: bool>(
+        &self,
+        world: &World,
+        r: &CellRay,
+        tmin: f32,
+        c: usize,
+        t_near: f32,
+        best: &mut Option<Hit>,
+        counts: &mut [u64; 2],
+        tests: &mut u64,
+        stats: &mut RayStats,
+    ) -> f32 {
+        #[cfg(target_arch = "x86_64")]
+        if PAIRS {
+            // SAFETY: the caller's promise.
+            return unsafe { self.closest_in_cell_avx512(world, r, tmin, c, t_near, best, counts, tests, stats) };
+        }
+        self.closest_in_cell_baseline(world, r, tmin, c, t_near, best, counts, tests, stats)
+    }
+
+    #[inline(never)]
+    #[allow(clippy::too_many_arguments)]
+    fn closest_in_cell_baseline(
+        &self,
+        world: &World,
+        r: &CellRay,
+        tmin: f32,
+        c: usize,
+        t_near: f32,
+        best: &mut Option<Hit>,
+        counts: &mut [u64; 2],
+        tests: &mut u64,
+        stats: &mut RayStats,
+    ) -> f32 {
+        self.closest_in_cell::<false>(world, r, tmin, c, t_near, best, counts, tests, stats)
+    }
+
+    /// # Safety
+    /// The CPU must have AVX2, AVX-512 F and AVX-512 VL.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,avx512f,avx512vl")]
+    #[inline(never)]
+    #[allow(clippy::too_many_arguments)]
+    unsafe fn closest_in_cell_avx512(
+        &self,
+        world: &World,
+        r: &CellRay,
+        tmin: f32,
+        c: usize,
+        t_near: f32,
+        best: &mut Option<Hit>,
+        counts: &mut [u64; 2],
+        tests: &mut u64,
+        stats: &mut RayStats,
+    ) -> f32 {
+        self.closest_in_cell::<true>(world, r, tmin, c, t_near, best, counts, tests, stats)
+    }
+
+    /// The cell test of [`Level::closest_in_cell_out`]: the cell's child
+    /// level, blocks and other primitives, for a hit nearer than `t_near`;
+    /// returns the nearest distance, hit or not.
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    fn closest_in_cell<const PAIRS: bool>(
+        &self,
+        world: &World,
+        r: &CellRay,
+        tmin: f32,
+        c: usize,
+        mut t_near: f32,
+        best: &mut Option<Hit>,
+        counts: &mut [u64; 2],
+        tests: &mut u64,
+        stats: &mut RayStats,
+    ) -> f32 {
+        let (here, next) = (self.cells[c], self.cells[c + 1]);
+        if here.child != NO_CHILD {
+            let mut t_child = t_near;
+            self.children[here.child as usize].closest(world, r, tmin, &mut t_child, best, counts, stats);
+            t_near = t_child;
+        }
+        let end = next.block as usize;
+        let t_cur = std::cell::Cell::new(t_near);
+        let mut found = |b: usize, lane: usize, t: f32| {
+            t_cur.set(t);
+            *best = Some(Hit {
+                t,
+                prim: PrimRef::new(Shape::Triangle, self.block_tris[b][lane] as usize),
+            });
+        };
+        self.for_blocks_met::<PAIRS>(
+            here,
+            next,
+            r,
+            tmin,
+            #[inline(always)]
+            || t_cur.get(),
+            #[inline(always)]
+            |blocks| {
+                match blocks {
+                    Blocks::One(b) => {
+                        *tests += self.lanes_of(b, end);
+                        if let Some((lane, t)) = self.blocks[b].nearest(&r.ray4, tmin, t_cur.get()) {
+                            found(b, lane, t);
+                        }
+                    }
+                    Blocks::Two(a, b) => {
+                        *tests += self.lanes_of(a, end) + self.lanes_of(b, end);
+                        // SAFETY: pairs come only in the AVX-512 copy.
+                        let (t, mask) = unsafe { self.test_pair(a, b, r, tmin, t_cur.get()) };
+                        // On a tie the lowest lane, `a`'s: a hit in `b`
+                        // tested after `a` would have to be nearer.
+                        if let Some((lane, t)) = nearest_lane(&t, mask) {
+                            found(if lane < 4 { a } else { b }, lane % 4, t);
+                        }
+                    }
+                }
+                false
+            },
+        );
+        t_near = t_cur.get();
+        for &p in &self.others[here.other as usize..next.other as usize] {
+            if let Some(t) = world.intersect_prim(p, r.ray, tmin, t_near, stats) {
+                t_near = t;
+                *best = Some(Hit { t, prim: p });
+            }
+        }
+        t_near
     }
 
     /// Whether anything in this level is hit in `(tmin, tmax)`.
