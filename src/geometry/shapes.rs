@@ -150,8 +150,9 @@ impl Plane {
     }
 }
 
-/// A world-space triangle laid out for Möller–Trumbore: one vertex and the two
-/// edges from it, so the hot loop does no subtraction of vertices.
+/// A world-space triangle laid out for the hit test: one vertex, the two
+/// edges from it and their cross product `ng = e1 x e2` (not normalised),
+/// so the hot loop does no subtraction of vertices and no product of edges.
 ///
 /// `normal` is the unit geometric normal `(v1 - v0) x (v2 - v0)` of the
 /// triangle as written in its own space, carried to world space; a mirroring
@@ -162,6 +163,8 @@ pub struct Triangle {
     pub v0: Vec3,
     pub e1: Vec3,
     pub e2: Vec3,
+    /// `e1 x e2` as computed here, bit for bit: the SIMD blocks copy it.
+    pub ng: Vec3,
     pub normal: Vec3,
 }
 
@@ -171,11 +174,13 @@ impl Triangle {
     pub fn new(v0: Vec3, v1: Vec3, v2: Vec3, flip_normal: bool) -> Self {
         let e1 = v1 - v0;
         let e2 = v2 - v0;
-        let n = e1.cross(e2).normalize_or_zero();
+        let ng = e1.cross(e2);
+        let n = ng.normalize_or_zero();
         Triangle {
             v0,
             e1,
             e2,
+            ng,
             normal: if flip_normal { -n } else { n },
         }
     }
@@ -184,28 +189,39 @@ impl Triangle {
         [self.v0, self.v0 + self.e1, self.v0 + self.e2]
     }
 
-    /// Möller–Trumbore. Not watertight: a ray exactly through a shared edge
-    /// may hit both neighbours or (rarely) neither; the grid and brute force
-    /// call this same routine, so they agree with each other.
+    /// Cramer's rule on `o + t d = v0 + u e1 + v e2`, in the form Embree's
+    /// triangle test uses: with `c = v0 - o`, `r = c x d` and `den = ng . d`,
+    /// `u = r . e2 / den`, `v = -(r . e1) / den`, `t = ng . c / den`. The
+    /// barycentric tests compare the numerators, signed as if `den` were
+    /// positive, with `|den|`; the distance is one correctly rounded
+    /// quotient. With `ng` stored, that is 33 operations where Möller and
+    /// Trumbore's form (which makes its cross products per ray) takes 42,
+    /// and it needs no product of edges. The SIMD blocks
+    /// (`accel::bvh::tri4`) compute exactly this, operation for operation,
+    /// so every accelerator returns its bits.
+    ///
+    /// Not watertight: a ray exactly through a shared edge may hit both
+    /// neighbours or (rarely) neither; every accelerator calls this same
+    /// arithmetic, so they agree with each other.
     #[inline(always)]
     pub fn intersect(&self, ray: &Ray, tmin: f32, tmax: f32) -> Option<f32> {
-        let p = ray.direction().cross(self.e2);
-        let det = self.e1.dot(p);
-        if det == 0.0 {
+        let d = ray.direction();
+        let c = self.v0 - ray.origin();
+        let r = c.cross(d);
+        let den = self.ng.dot(d);
+        if den == 0.0 {
             return None;
         }
-        let inv_det = 1.0 / det;
-        let s = ray.origin() - self.v0;
-        let u = s.dot(p) * inv_det;
-        if !(0.0..=1.0).contains(&u) {
+        let sign = den.to_bits() & 0x8000_0000;
+        let signed = |x: f32, s: u32| f32::from_bits(x.to_bits() ^ s);
+        let abs_den = signed(den, sign);
+        let u = signed(r.dot(self.e2), sign);
+        let v = signed(r.dot(self.e1), sign ^ 0x8000_0000);
+        // NaN fails each comparison, so it rejects.
+        if !(u >= 0.0 && v >= 0.0 && u + v <= abs_den) {
             return None;
         }
-        let q = s.cross(self.e1);
-        let v = ray.direction().dot(q) * inv_det;
-        if v < 0.0 || u + v > 1.0 {
-            return None;
-        }
-        let t = self.e2.dot(q) * inv_det;
+        let t = signed(self.ng.dot(c), sign) / abs_den;
         (t > tmin && t < tmax).then_some(t)
     }
 

@@ -1,10 +1,10 @@
 //! Four triangles tested against one ray at once.
 //!
-//! A [`Tri4`] holds the Möller–Trumbore data (first vertex and two edges)
-//! of four triangles structure-of-arrays, so a BVH leaf of up to four
-//! triangles is one 144-byte block and one SIMD test; the 8-wide BVH tests
+//! A [`Tri4`] holds the hit test's data (first vertex, two edges and their
+//! cross product) of four triangles structure-of-arrays, so a BVH leaf of
+//! up to four triangles is one 192-byte block and one SIMD test; the 8-wide BVH tests
 //! a leaf's two blocks (or its one and the block after it, masked off) as
-//! one AVX test. The arithmetic is written once ([`lanes::moller`]) for
+//! one AVX test. The arithmetic is written once ([`lanes::hit_test`]) for
 //! both widths.
 //!
 //! Every lane computes exactly what [`Triangle::intersect`] computes, with
@@ -25,6 +25,8 @@ pub struct Tri4 {
     pub v0: [[f32; 4]; 3],
     pub e1: [[f32; 4]; 3],
     pub e2: [[f32; 4]; 3],
+    /// `e1 x e2`, copied from [`Triangle::ng`].
+    pub ng: [[f32; 4]; 3],
 }
 
 impl Tri4 {
@@ -55,6 +57,7 @@ impl Tri4 {
             self.v0[a][lane] = t.v0[a];
             self.e1[a][lane] = t.e1[a];
             self.e2[a][lane] = t.e2[a];
+            self.ng[a][lane] = t.ng[a];
         }
     }
 
@@ -104,6 +107,7 @@ impl Tri4 {
                 v0: get(&self.v0),
                 e1: get(&self.e1),
                 e2: get(&self.e2),
+                ng: get(&self.ng),
                 normal: glam::Vec3::ZERO,
             };
             if let Some(t) = tri.intersect(ray, tmin, tmax) {
@@ -121,8 +125,16 @@ impl Tri4 {
         // SAFETY (caller): SSE baseline; the rows are 16-byte aligned.
         unsafe {
             let rows = |m: &[[f32; 4]; 3]| m.each_ref().map(|row| _mm_load_ps(row.as_ptr()));
-            let (t, mask) =
-                lanes::moller::<__m128>(rows(&self.v0), rows(&self.e1), rows(&self.e2), r.o, r.d, tmin, tmax);
+            let (t, mask) = lanes::hit_test::<__m128>(
+                rows(&self.v0),
+                rows(&self.e1),
+                rows(&self.e2),
+                rows(&self.ng),
+                r.o,
+                r.d,
+                tmin,
+                tmax,
+            );
             let mut out = [0f32; 4];
             lanes::Lanes::store(t, &mut out);
             (out, mask)
@@ -149,10 +161,11 @@ impl Tri4 {
                 [0, 1, 2].map(|k| _mm256_loadu2_m128(b[k].as_ptr(), a[k].as_ptr()))
             };
             let splat = |v: &glam::Vec3A| [&v.x, &v.y, &v.z].map(|c| _mm256_broadcast_ss(c));
-            let (t, mask) = lanes::moller::<__m256>(
+            let (t, mask) = lanes::hit_test::<__m256>(
                 rows(&a.v0, &b.v0),
                 rows(&a.e1, &b.e1),
                 rows(&a.e2, &b.e2),
+                rows(&a.ng, &b.ng),
                 splat(&ray.origin),
                 splat(&ray.direction),
                 tmin,
@@ -179,7 +192,7 @@ pub fn nearest_lane(t: &[f32], mut mask: u32) -> Option<(usize, f32)> {
     best
 }
 
-/// The Möller–Trumbore test written once over SIMD lanes: SSE for one
+/// The triangle test written once over SIMD lanes: SSE for one
 /// block, AVX for two blocks side by side. The same operations in the
 /// same order as [`Triangle::intersect`], lane by lane, so both widths
 /// return its bits.
@@ -196,23 +209,20 @@ mod lanes {
         unsafe fn mul(self, b: Self) -> Self;
         unsafe fn div(self, b: Self) -> Self;
         unsafe fn and(self, b: Self) -> Self;
+        unsafe fn xor(self, b: Self) -> Self;
         /// `a != b`, true when either is NaN.
         unsafe fn ne(self, b: Self) -> Self;
         /// `a <= b`, false when either is NaN.
         unsafe fn le(self, b: Self) -> Self;
         /// `a < b`, false when either is NaN.
         unsafe fn lt(self, b: Self) -> Self;
-        /// `!(a < b)`, true when either is NaN.
-        unsafe fn not_lt(self, b: Self) -> Self;
-        /// `!(a > b)`, true when either is NaN.
-        unsafe fn not_gt(self, b: Self) -> Self;
         unsafe fn mask(self) -> u32;
         unsafe fn store(self, out: &mut [f32]);
     }
 
     macro_rules! lanes_impl {
         ($t:ty, $w:expr, $set1:ident, $add:ident, $sub:ident, $mul:ident, $div:ident, $and:ident,
-         $cmp:ident, $movemask:ident, $storeu:ident) => {
+         $xor:ident, $cmp:ident, $movemask:ident, $storeu:ident) => {
             impl Lanes for $t {
                 #[inline(always)]
                 unsafe fn splat(v: f32) -> Self {
@@ -239,6 +249,10 @@ mod lanes {
                     unsafe { $and(self, b) }
                 }
                 #[inline(always)]
+                unsafe fn xor(self, b: Self) -> Self {
+                    unsafe { $xor(self, b) }
+                }
+                #[inline(always)]
                 unsafe fn ne(self, b: Self) -> Self {
                     unsafe { $cmp::<_CMP_NEQ_UQ>(self, b) }
                 }
@@ -249,14 +263,6 @@ mod lanes {
                 #[inline(always)]
                 unsafe fn lt(self, b: Self) -> Self {
                     unsafe { $cmp::<_CMP_LT_OQ>(self, b) }
-                }
-                #[inline(always)]
-                unsafe fn not_lt(self, b: Self) -> Self {
-                    unsafe { $cmp::<_CMP_NLT_UQ>(self, b) }
-                }
-                #[inline(always)]
-                unsafe fn not_gt(self, b: Self) -> Self {
-                    unsafe { $cmp::<_CMP_NGT_UQ>(self, b) }
                 }
                 #[inline(always)]
                 unsafe fn mask(self) -> u32 {
@@ -281,8 +287,6 @@ mod lanes {
                 _CMP_NEQ_UQ => _mm_cmpneq_ps(a, b),
                 _CMP_LE_OQ => _mm_cmple_ps(a, b),
                 _CMP_LT_OQ => _mm_cmplt_ps(a, b),
-                _CMP_NLT_UQ => _mm_cmpnlt_ps(a, b),
-                _CMP_NGT_UQ => _mm_cmpngt_ps(a, b),
                 _ => unreachable!("predicate not used by the triangle test"),
             }
         }
@@ -297,6 +301,7 @@ mod lanes {
         _mm_mul_ps,
         _mm_div_ps,
         _mm_and_ps,
+        _mm_xor_ps,
         sse_cmp,
         _mm_movemask_ps,
         _mm_storeu_ps
@@ -310,6 +315,7 @@ mod lanes {
         _mm256_mul_ps,
         _mm256_div_ps,
         _mm256_and_ps,
+        _mm256_xor_ps,
         _mm256_cmp_ps,
         _mm256_movemask_ps,
         _mm256_storeu_ps
@@ -318,10 +324,12 @@ mod lanes {
     /// Per lane the hit distance, and the mask of lanes hit with `tmin < t
     /// < tmax`; rows are per axis (x, y, z).
     #[inline(always)]
-    pub unsafe fn moller<L: Lanes>(
+    #[allow(clippy::too_many_arguments)]
+    pub unsafe fn hit_test<L: Lanes>(
         v0: [L; 3],
         e1: [L; 3],
         e2: [L; 3],
+        ng: [L; 3],
         o: [L; 3],
         d: [L; 3],
         tmin: f32,
@@ -329,34 +337,31 @@ mod lanes {
     ) -> (L, u32) {
         // SAFETY (caller): the width's CPU feature.
         unsafe {
-            let [e1x, e1y, e1z] = e1;
-            let [e2x, e2y, e2z] = e2;
             let [dx, dy, dz] = d;
-            // p = d x e2, as glam's cross: (y*z' - y'*z, z*x' - z'*x, x*y' - x'*y).
-            let px = dy.mul(e2z).sub(e2y.mul(dz));
-            let py = dz.mul(e2x).sub(e2z.mul(dx));
-            let pz = dx.mul(e2y).sub(e2x.mul(dy));
+            let cx = v0[0].sub(o[0]);
+            let cy = v0[1].sub(o[1]);
+            let cz = v0[2].sub(o[2]);
+            // r = c x d, as glam's cross: (y*z' - y'*z, z*x' - z'*x, x*y' - x'*y).
+            let rx = cy.mul(dz).sub(dy.mul(cz));
+            let ry = cz.mul(dx).sub(dz.mul(cx));
+            let rz = cx.mul(dy).sub(dx.mul(cy));
             // dot: (x*x' + y*y') + z*z'.
-            let det = e1x.mul(px).add(e1y.mul(py)).add(e1z.mul(pz));
-            let inv_det = L::splat(1.0).div(det);
-            let sx = o[0].sub(v0[0]);
-            let sy = o[1].sub(v0[1]);
-            let sz = o[2].sub(v0[2]);
-            let u = sx.mul(px).add(sy.mul(py)).add(sz.mul(pz)).mul(inv_det);
-            // q = s x e1.
-            let qx = sy.mul(e1z).sub(e1y.mul(sz));
-            let qy = sz.mul(e1x).sub(e1z.mul(sx));
-            let qz = sx.mul(e1y).sub(e1x.mul(sy));
-            let v = dx.mul(qx).add(dy.mul(qy)).add(dz.mul(qz)).mul(inv_det);
-            let t = e2x.mul(qx).add(e2y.mul(qy)).add(e2z.mul(qz)).mul(inv_det);
-            let (zero, one) = (L::splat(0.0), L::splat(1.0));
-            // Scalar: det == 0 rejects; !(0 <= u <= 1) rejects; v < 0 or
-            // u + v > 1 rejects (a NaN v does not); then tmin < t < tmax.
-            let ok = det
+            let dot = |a: [L; 3], x: L, y: L, z: L| a[0].mul(x).add(a[1].mul(y)).add(a[2].mul(z));
+            let den = dot(ng, dx, dy, dz);
+            let minus = L::splat(-0.0);
+            let sign = den.and(minus);
+            let abs_den = den.xor(sign);
+            let u = dot(e2, rx, ry, rz).xor(sign);
+            let v = dot(e1, rx, ry, rz).xor(sign.xor(minus));
+            let t = dot(ng, cx, cy, cz).xor(sign).div(abs_den);
+            let zero = L::splat(0.0);
+            // Scalar: den == 0 rejects; so do !(u >= 0), !(v >= 0) and
+            // !(u + v <= |den|), NaN included; then tmin < t < tmax.
+            let ok = den
                 .ne(zero)
-                .and(zero.le(u).and(u.le(one)))
-                .and(v.not_lt(zero).and(u.add(v).not_gt(one)));
-            let ok = ok.and(L::splat(tmin).lt(t).and(t.lt(L::splat(tmax))));
+                .and(zero.le(u).and(zero.le(v)))
+                .and(u.add(v).le(abs_den))
+                .and(L::splat(tmin).lt(t).and(t.lt(L::splat(tmax))));
             (t, ok.mask())
         }
     }
