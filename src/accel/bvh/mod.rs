@@ -6,7 +6,8 @@
 //! Leaves hold primitive references in leaf order, each leaf starting on a
 //! multiple of four; a leaf of triangles is also copied into [`Tri4`] blocks
 //! in that order, so its triangles are one or two SSE tests on adjacent
-//! memory (4-wide nodes) or one AVX test of both blocks (8-wide nodes).
+//! memory (4-wide nodes), or into [`Tri8`] records, two blocks to a record,
+//! so they are one AVX test of one record (8-wide nodes).
 //! Leaves holding any other shape are tested one primitive at a time
 //! through [`World::intersect_prim`].
 
@@ -20,7 +21,7 @@ pub use simd::{
     BoxTest, Boxes, Boxes4, Boxes8, GeneralTest, OctantTest, SlabRay, intersect_octant_scalar, intersect_scalar,
 };
 pub(crate) use tri4::nearest_lane;
-pub use tri4::{Ray4, Tri4};
+pub use tri4::{Ray4, Tri4, Tri8};
 
 use super::Accelerator;
 use crate::geometry::{Aabb, Ray};
@@ -147,11 +148,15 @@ pub struct Bvh {
     /// Leaf order; leaf `(block, count)` holds `prims[4 * block..][..count]`,
     /// the lanes after it up to the next multiple of four are filler.
     prims: Vec<PrimRef>,
-    /// `tri4[k]` holds the triangles among `prims[4 * k..4 * k + 4]` (in
-    /// triangle leaves; zero lanes elsewhere, which never hit), and one
-    /// empty block more at the end, so every leaf block has a successor
-    /// for [`Bvh::block_pair`].
+    /// 4-wide nodes: `tri4[k]` holds the triangles among `prims[4 * k..4 *
+    /// k + 4]` (in triangle leaves; zero lanes elsewhere, which never hit).
+    /// Empty with 8-wide nodes.
     tri4: Vec<Tri4>,
+    /// 8-wide nodes: the same blocks two to a record, block `k` in half `k
+    /// & 1` of `tri8[k >> 1]`; a leaf of two blocks starts on an even block
+    /// ([`LeafWriter`]), so every leaf is one record. Empty with 4-wide
+    /// nodes.
+    tri8: Vec<Tri8>,
     /// Whether a one-ray walk with no hit yet (closest-hit, or any-hit,
     /// which stops at its first) asks for the lines of the entries it
     /// pushes: only for structures of more than [`PREFETCH_ABOVE_BYTES`].
@@ -176,17 +181,40 @@ struct LeafWriter<'a> {
     items: &'a [Item],
     prims: Vec<PrimRef>,
     tri4: Vec<Tri4>,
+    /// Leaves of two blocks start on an even block (8-wide nodes: a leaf
+    /// is then one [`Tri8`] record).
+    pair_aligned: bool,
+    /// An empty block left before a leaf of two blocks, which the next
+    /// leaf of one block fills.
+    hole: Option<usize>,
 }
 
 impl LeafWriter<'_> {
     fn write(&mut self, start: usize, count: usize) -> u32 {
+        let items = &self.items[start..start + count];
+        let generic = items.iter().any(|it| it.prim.shape() != Shape::Triangle);
+        if blocks(count) == 1
+            && let Some(hole) = self.hole.take()
+        {
+            let prims = items.iter().map(|it| it.prim);
+            for (slot, p) in self.prims[4 * hole..4 * hole + 4].iter_mut().zip(prims.clone()) {
+                *slot = p;
+            }
+            self.tri4[hole] = Tri4::from_prims(self.world, prims);
+            return leaf_entry(hole, count, generic);
+        }
+        if self.pair_aligned && blocks(count) == 2 && self.tri4.len() % 2 == 1 {
+            // At most one hole at a time: a second would need an odd start.
+            debug_assert!(self.hole.is_none());
+            self.hole = Some(self.tri4.len());
+            self.prims.extend([FILLER; 4]);
+            self.tri4.push(Tri4::default());
+        }
         let first_block = self.tri4.len();
         assert!(
             first_block + blocks(count) <= MAX_BLOCKS,
             "BVH too large for 32-bit leaf words"
         );
-        let items = &self.items[start..start + count];
-        let generic = items.iter().any(|it| it.prim.shape() != Shape::Triangle);
         for chunk in items.chunks(4) {
             self.prims.extend(chunk.iter().map(|it| it.prim));
             self.prims.resize(self.prims.len().next_multiple_of(4), FILLER);
@@ -549,12 +577,13 @@ impl Bvh {
         #[cfg(target_arch = "x86_64")]
         if super::cpu_has_avx2_wide() {
             let (nodes, prims, tri4) = Self::build_nodes::<8>(world);
+            let tri8 = Tri8::pack(&tri4);
             let wide = if super::cpu_has_avx512() {
                 Wide::Avx512
             } else {
                 Wide::Avx2
             };
-            return Self::assemble(Nodes::Eight(nodes, wide), prims, tri4);
+            return Self::assemble(Nodes::Eight(nodes, wide), prims, Vec::new(), tri8);
         }
         Self::build_four_wide(world)
     }
@@ -574,14 +603,15 @@ impl Bvh {
     /// Builds 4-wide nodes on any CPU (the baseline; tests compare both).
     pub fn build_four_wide(world: &World) -> Bvh {
         let (nodes, prims, tri4) = Self::build_nodes::<4>(world);
-        Self::assemble(Nodes::Four(nodes), prims, tri4)
+        Self::assemble(Nodes::Four(nodes), prims, tri4, Vec::new())
     }
 
-    fn assemble(nodes: Nodes, prims: Vec<PrimRef>, tri4: Vec<Tri4>) -> Bvh {
+    fn assemble(nodes: Nodes, prims: Vec<PrimRef>, tri4: Vec<Tri4>, tri8: Vec<Tri8>) -> Bvh {
         let mut bvh = Bvh {
             nodes,
             prims,
             tri4,
+            tri8,
             prefetch_pushed: false,
         };
         bvh.prefetch_pushed = bvh.memory_bytes() > PREFETCH_ABOVE_BYTES;
@@ -601,15 +631,14 @@ impl Bvh {
             items: &items,
             prims: Vec::with_capacity(items.len() * 5 / 4),
             tri4: Vec::with_capacity(items.len() / 3),
+            pair_aligned: W == 8,
+            hole: None,
         };
         if let Some(root) = root {
             nodes.reserve(binary.len() / 2 + 1);
             collapse(&binary, root, &mut nodes, &mut leaves);
         }
-        let LeafWriter { prims, mut tri4, .. } = leaves;
-        // The partner of the last leaf's block when that leaf has one (see
-        // `block_pair`).
-        tri4.push(Tri4::default());
+        let LeafWriter { prims, tri4, .. } = leaves;
         (nodes, prims, tri4)
     }
 
@@ -636,13 +665,13 @@ impl Bvh {
         }
     }
 
-    /// Leaf block `first` and the block after it, which the 8-wide
-    /// traversal tests together: the leaf's second block, or (for a leaf
-    /// of up to four) the next leaf's first block or the empty block that
-    /// ends `tri4`, whose lanes the leaf's count masks off.
+    /// The record of a leaf starting at block `first` (8-wide nodes) and
+    /// the leaf's lanes in it: both halves for two blocks, one for one (the
+    /// other half is another leaf's, or empty).
     #[inline(always)]
-    fn block_pair(&self, first: usize) -> &[Tri4; 2] {
-        self.tri4[first..first + 2].try_into().expect("two blocks")
+    fn leaf_record(&self, first: usize, count: usize) -> (&Tri8, u32) {
+        debug_assert!(first.is_multiple_of(2) || count <= 4, "a leaf of two blocks on an odd block");
+        (&self.tri8[first >> 1], lanes_below(count) << (4 * (first & 1)))
     }
 
     /// Bytes the structure itself takes (nodes, leaf references, the
@@ -653,7 +682,10 @@ impl Bvh {
             #[cfg(target_arch = "x86_64")]
             Nodes::Eight(n, _) => std::mem::size_of_val(n.as_slice()),
         };
-        nodes + self.prims.len() * std::mem::size_of::<PrimRef>() + self.tri4.len() * std::mem::size_of::<Tri4>()
+        nodes
+            + self.prims.len() * std::mem::size_of::<PrimRef>()
+            + std::mem::size_of_val(self.tri4.as_slice())
+            + std::mem::size_of_val(self.tri8.as_slice())
     }
 
     /// Asks for the lines of a pushed stack entry (a node's four, a
@@ -670,11 +702,18 @@ impl Bvh {
                     size_of::<Node<W>>(),
                 )
             } else {
-                let (first, _) = leaf_range(entry);
-                (
-                    self.tri4.as_ptr().wrapping_add(first) as *const i8,
-                    2 * size_of::<Tri4>(),
-                )
+                let (first, count) = leaf_range(entry);
+                if W == 8 {
+                    (
+                        self.tri8.as_ptr().wrapping_add(first >> 1) as *const i8,
+                        size_of::<Tri8>(),
+                    )
+                } else {
+                    (
+                        self.tri4.as_ptr().wrapping_add(first) as *const i8,
+                        blocks(count) * size_of::<Tri4>(),
+                    )
+                }
             };
             // Every line the range touches; an address past the arrays is
             // only a hint, never read.
@@ -709,13 +748,13 @@ impl Bvh {
             stats.intersections += count as u64;
             // SAFETY: 8-wide nodes are traced only by the AVX2 and AVX-512
             // copies, on CPUs that have them.
-            let [a, b] = self.block_pair(first);
-            let (t, mask) = unsafe { Tri4::intersect_two_avx(a, b, ray, tmin, *t_best) };
-            if let Some((lane, t)) = nearest_lane(&t, mask & lanes_below(count)) {
+            let (record, lanes) = self.leaf_record(first, count);
+            let (t, mask) = unsafe { record.intersect_avx(ray, tmin, *t_best) };
+            if let Some((lane, t)) = nearest_lane(&t, mask & lanes) {
                 *t_best = t;
                 *best = Some(Hit {
                     t,
-                    prim: self.prims[4 * first + lane],
+                    prim: self.prims[8 * (first >> 1) + lane],
                 });
             }
             return;
@@ -758,9 +797,9 @@ impl Bvh {
         #[cfg(target_arch = "x86_64")]
         if W == 8 && entry & GENERIC_BIT == 0 {
             // SAFETY: as in `leaf_closest`.
-            let [a, b] = self.block_pair(first);
-            let (_, mask) = unsafe { Tri4::intersect_two_avx(a, b, ray, tmin, tmax) };
-            let mask = mask & lanes_below(count);
+            let (record, lanes) = self.leaf_record(first, count);
+            let (_, mask) = unsafe { record.intersect_avx(ray, tmin, tmax) };
+            let mask = (mask & lanes) >> (4 * (first & 1));
             // The lanes a one-at-a-time loop would have tested.
             stats.intersections += if mask != 0 {
                 mask.trailing_zeros() as u64 + 1
@@ -1372,6 +1411,63 @@ mod tests {
                 assert_eq!(counts[0], counts[1], "{a:?}");
             }
         }
+    }
+
+    /// The 8-wide leaves' layout: a leaf of two blocks starts on an even
+    /// block (one record), a hole left before one is filled by a later leaf
+    /// of one block, and every triangle is in exactly one leaf, in the
+    /// record lanes its primitive references name.
+    #[test]
+    fn eight_wide_leaves_are_one_record_each() {
+        let mut world = World::default();
+        // Clusters of 1 to 9 triangles far apart: leaves of every size.
+        let mut k = 0;
+        for cluster in 0..60 {
+            for _ in 0..(cluster * 7 % 9 + 1) {
+                let base = Vec3::new(100.0 * cluster as f32, 0.1 * k as f32, 0.0);
+                world
+                    .triangles
+                    .push(Triangle::new(base, base + Vec3::X, base + Vec3::Y, false));
+                world.triangle_materials.push(0);
+                k += 1;
+            }
+        }
+        let (nodes, prims, tri4) = Bvh::build_nodes::<8>(&world);
+        let records = Tri8::pack(&tri4);
+        let mut seen = vec![0; world.triangles.len()];
+        let (mut pairs, mut odd_singles) = (0, 0);
+        for node in &nodes {
+            for &c in &node.child {
+                if c & LEAF_BIT == 0 {
+                    // An inner child, or an unused lane (child 0).
+                    continue;
+                }
+                let (first, count) = leaf_range(c);
+                if count == 0 {
+                    continue;
+                }
+                if count > 4 {
+                    assert_eq!(first % 2, 0, "a leaf of {count} at block {first}");
+                    pairs += 1;
+                } else if first % 2 == 1 {
+                    odd_singles += 1;
+                }
+                for lane in 0..count {
+                    let p = prims[4 * first + lane];
+                    seen[p.index()] += 1;
+                    let slot = 4 * (first & 1) + lane;
+                    let record = &records[first >> 1];
+                    let tri = &world.triangles[p.index()];
+                    assert_eq!(record.v0[0][slot], tri.v0.x);
+                    assert_eq!(record.ng[2][slot], tri.ng.z);
+                }
+            }
+        }
+        assert!(seen.iter().all(|&n| n == 1), "{seen:?}");
+        assert!(
+            pairs > 0 && odd_singles > 0,
+            "leaves of both kinds: {pairs} {odd_singles}"
+        );
     }
 
     /// An item keeps its primitive and its three bins through the build's

@@ -178,6 +178,77 @@ impl Tri4 {
     }
 }
 
+/// Two blocks' lanes side by side, eight to a row: the 8-wide BVH's leaf
+/// storage. Block `2k + h` of the leaf order is half `h` (lanes `4h..4h + 4`)
+/// of record `k`, so a leaf of up to eight triangles starting on an even
+/// block is one record, and a leaf of up to four one half of one. Each row
+/// is one aligned 32-byte load, which the arithmetic takes as its operand;
+/// two blocks side by side took a load and an insert per row, 24
+/// instructions a leaf, and spilled rows to the stack.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[repr(C, align(32))]
+pub struct Tri8 {
+    pub v0: [[f32; 8]; 3],
+    pub e1: [[f32; 8]; 3],
+    pub e2: [[f32; 8]; 3],
+    pub ng: [[f32; 8]; 3],
+}
+
+impl Tri8 {
+    /// Blocks in pairs; an odd last block gets an empty partner, whose
+    /// lanes never hit.
+    pub fn pack(blocks: &[Tri4]) -> Vec<Tri8> {
+        let empty = Tri4::default();
+        blocks
+            .chunks(2)
+            .map(|pair| {
+                let (a, b) = (&pair[0], pair.get(1).unwrap_or(&empty));
+                let mut r = Tri8::default();
+                let join = |to: &mut [[f32; 8]; 3], x: &[[f32; 4]; 3], y: &[[f32; 4]; 3]| {
+                    for k in 0..3 {
+                        to[k][..4].copy_from_slice(&x[k]);
+                        to[k][4..].copy_from_slice(&y[k]);
+                    }
+                };
+                join(&mut r.v0, &a.v0, &b.v0);
+                join(&mut r.e1, &a.e1, &b.e1);
+                join(&mut r.e2, &a.e2, &b.e2);
+                join(&mut r.ng, &a.ng, &b.ng);
+                r
+            })
+            .collect()
+    }
+
+    /// The eight lanes as [`Tri4::intersect_two_avx`] tests two blocks:
+    /// each exactly as [`Triangle::intersect`].
+    ///
+    /// # Safety
+    /// The CPU must have AVX.
+    #[cfg(target_arch = "x86_64")]
+    #[inline(always)]
+    pub unsafe fn intersect_avx(&self, ray: &Ray, tmin: f32, tmax: f32) -> ([f32; 8], u32) {
+        use std::arch::x86_64::{__m256, _mm256_broadcast_ss, _mm256_load_ps};
+        // SAFETY (caller): AVX; the rows are 32-byte aligned.
+        unsafe {
+            let rows = |m: &[[f32; 8]; 3]| m.each_ref().map(|row| _mm256_load_ps(row.as_ptr()));
+            let splat = |v: &glam::Vec3A| [&v.x, &v.y, &v.z].map(|c| _mm256_broadcast_ss(c));
+            let (t, mask) = lanes::hit_test::<__m256>(
+                rows(&self.v0),
+                rows(&self.e1),
+                rows(&self.e2),
+                rows(&self.ng),
+                splat(&ray.origin),
+                splat(&ray.direction),
+                tmin,
+                tmax,
+            );
+            let mut out = [0f32; 8];
+            lanes::Lanes::store(t, &mut out);
+            (out, mask)
+        }
+    }
+}
+
 /// The lane of `mask` with the smallest `t`, the lowest lane on a tie.
 #[inline(always)]
 pub fn nearest_lane(t: &[f32], mut mask: u32) -> Option<(usize, f32)> {
@@ -438,6 +509,38 @@ mod tests {
                 prop_assert_eq!(expected.map(f32::to_bits), got.map(f32::to_bits), "lane {}", lane);
             }
             prop_assert_eq!((t, mask).1, block.intersect_scalar(&ray, tmin, tmax).1);
+        }
+
+        /// A packed record (the 8-wide BVH's leaves) returns, lane by
+        /// lane, what the scalar test returns, the odd block's partner
+        /// included.
+        #[cfg(target_arch = "x86_64")]
+        #[test]
+        fn packed_records_match_scalar_triangles(
+            verts in prop::collection::vec((vec(), vec(), vec()), 0..=12),
+            o in vec(),
+            d in vec(),
+            tmin in prop_oneof![Just(0.0f32), Just(f32::NEG_INFINITY), Just(1e-3f32)],
+            tmax in prop_oneof![Just(f32::INFINITY), 0.5f32..8.0],
+        ) {
+            if !std::arch::is_x86_feature_detected!("avx") {
+                // Its user (the 8-wide BVH) never runs here.
+                return Ok(());
+            }
+            let tris: Vec<Triangle> = verts.iter().map(|&(a, b, c)| Triangle::new(a, b, c, false)).collect();
+            let blocks: Vec<Tri4> = tris.chunks(4).map(Tri4::new).collect();
+            let records = Tri8::pack(&blocks);
+            prop_assert_eq!(records.len(), blocks.len().div_ceil(2));
+            let ray = Ray::new(o, d);
+            for (k, record) in records.iter().enumerate() {
+                // SAFETY: AVX detected.
+                let (t, mask) = unsafe { record.intersect_avx(&ray, tmin, tmax) };
+                for (lane, &t_lane) in t.iter().enumerate() {
+                    let expected = tris.get(8 * k + lane).and_then(|tri| tri.intersect(&ray, tmin, tmax));
+                    let got = (mask & (1 << lane) != 0).then_some(t_lane);
+                    prop_assert_eq!(expected.map(f32::to_bits), got.map(f32::to_bits), "record {} lane {}", k, lane);
+                }
+            }
         }
 
         /// Two blocks tested as one 8-lane AVX test (the 8-wide BVH's
