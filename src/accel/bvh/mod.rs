@@ -670,7 +670,10 @@ impl Bvh {
     /// other half is another leaf's, or empty).
     #[inline(always)]
     fn leaf_record(&self, first: usize, count: usize) -> (&Tri8, u32) {
-        debug_assert!(first.is_multiple_of(2) || count <= 4, "a leaf of two blocks on an odd block");
+        debug_assert!(
+            first.is_multiple_of(2) || count <= 4,
+            "a leaf of two blocks on an odd block"
+        );
         (&self.tri8[first >> 1], lanes_below(count) << (4 * (first & 1)))
     }
 
