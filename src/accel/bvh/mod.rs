@@ -774,6 +774,15 @@ impl Bvh {
                 }
             }
         } else {
+            // Opaque to the optimiser: without it LLVM hoists the per-ray
+            // parts of the sphere and ellipsoid tests (the direction's
+            // length, the ray splatted for the transform) out of the walk
+            // and keeps them on the stack, about 24 instructions more per
+            // ray even on a mesh, which has no such leaf (bunny bounce rays
+            // 820 -> 785 instructions in the kernel). A function of its own
+            // did the same for the setup but cost the loop more: the call
+            // clobbers every vector register.
+            let ray = std::hint::black_box(ray);
             for &p in &self.prims[4 * first..4 * first + count] {
                 if let Some(t) = world.intersect_prim(p, ray, tmin, *t_best, stats) {
                     *t_best = t;
@@ -816,6 +825,8 @@ impl Bvh {
             stats.intersections += hit.unwrap_or(count) as u64;
             hit.is_some()
         } else {
+            // As in `leaf_closest`.
+            let ray = std::hint::black_box(ray);
             self.prims[4 * first..4 * first + count]
                 .iter()
                 .any(|&p| world.intersect_prim(p, ray, tmin, tmax, stats).is_some())
