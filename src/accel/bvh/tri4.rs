@@ -2,10 +2,11 @@
 //!
 //! A [`Tri4`] holds the hit test's data (first vertex, two edges and their
 //! cross product) of four triangles structure-of-arrays, so a BVH leaf of
-//! up to four triangles is one 192-byte block and one SIMD test; the 8-wide BVH tests
-//! a leaf's two blocks (or its one and the block after it, masked off) as
-//! one AVX test. The arithmetic is written once ([`lanes::hit_test`]) for
-//! both widths.
+//! up to four triangles is one 192-byte block and one SIMD test. A [`Tri8`]
+//! holds two blocks side by side, eight lanes a row: the 8-wide BVH's leaf,
+//! one AVX test. The grid's AVX-512 copy tests two of its blocks as one
+//! ([`Tri4::intersect_two_avx`]). The arithmetic is written once
+//! ([`lanes::hit_test`]) for both widths.
 //!
 //! Every lane computes exactly what [`Triangle::intersect`] computes, with
 //! the same operations in the same order, and accepts or rejects by the same
@@ -143,37 +144,33 @@ impl Tri4 {
 
     /// Two blocks tested as one: lanes 0-3 are `a`'s, 4-7 `b`'s, each
     /// computed exactly as [`Tri4::intersect`] computes it. One 8-wide test
-    /// costs about what one 4-wide test does, so a leaf of the 8-wide BVH
-    /// (up to eight triangles, one or two blocks) is one test with no loop
-    /// over its blocks (bunny bounce rays 4% faster, the others 2-5%), and
-    /// the grid's AVX-512 copy tests a cell's blocks two at a time. The
-    /// blocks need not be neighbours: each half is loaded on its own.
+    /// costs about what one 4-wide test does, so the grid's AVX-512 copy
+    /// tests a cell's blocks two at a time. The blocks need not be
+    /// neighbours: each half is loaded on its own (a load and an insert per
+    /// row; the 8-wide BVH stores its leaves as [`Tri8`] records instead).
     ///
     /// # Safety
     /// The CPU must have AVX.
     #[cfg(target_arch = "x86_64")]
     #[inline(always)]
     pub unsafe fn intersect_two_avx(a: &Tri4, b: &Tri4, ray: &Ray, tmin: f32, tmax: f32) -> ([f32; 8], u32) {
-        use std::arch::x86_64::{__m256, _mm256_broadcast_ss, _mm256_loadu2_m128};
+        use std::arch::x86_64::_mm256_loadu2_m128;
         // SAFETY (caller): AVX.
         unsafe {
             let rows = |a: &[[f32; 4]; 3], b: &[[f32; 4]; 3]| {
                 [0, 1, 2].map(|k| _mm256_loadu2_m128(b[k].as_ptr(), a[k].as_ptr()))
             };
-            let splat = |v: &glam::Vec3A| [&v.x, &v.y, &v.z].map(|c| _mm256_broadcast_ss(c));
-            let (t, mask) = lanes::hit_test::<__m256>(
-                rows(&a.v0, &b.v0),
-                rows(&a.e1, &b.e1),
-                rows(&a.e2, &b.e2),
-                rows(&a.ng, &b.ng),
-                splat(&ray.origin),
-                splat(&ray.direction),
+            lanes::hit_test_avx(
+                [
+                    rows(&a.v0, &b.v0),
+                    rows(&a.e1, &b.e1),
+                    rows(&a.e2, &b.e2),
+                    rows(&a.ng, &b.ng),
+                ],
+                ray,
                 tmin,
                 tmax,
-            );
-            let mut out = [0f32; 8];
-            lanes::Lanes::store(t, &mut out);
-            (out, mask)
+            )
         }
     }
 }
@@ -227,24 +224,16 @@ impl Tri8 {
     #[cfg(target_arch = "x86_64")]
     #[inline(always)]
     pub unsafe fn intersect_avx(&self, ray: &Ray, tmin: f32, tmax: f32) -> ([f32; 8], u32) {
-        use std::arch::x86_64::{__m256, _mm256_broadcast_ss, _mm256_load_ps};
+        use std::arch::x86_64::_mm256_load_ps;
         // SAFETY (caller): AVX; the rows are 32-byte aligned.
         unsafe {
             let rows = |m: &[[f32; 8]; 3]| m.each_ref().map(|row| _mm256_load_ps(row.as_ptr()));
-            let splat = |v: &glam::Vec3A| [&v.x, &v.y, &v.z].map(|c| _mm256_broadcast_ss(c));
-            let (t, mask) = lanes::hit_test::<__m256>(
-                rows(&self.v0),
-                rows(&self.e1),
-                rows(&self.e2),
-                rows(&self.ng),
-                splat(&ray.origin),
-                splat(&ray.direction),
+            lanes::hit_test_avx(
+                [rows(&self.v0), rows(&self.e1), rows(&self.e2), rows(&self.ng)],
+                ray,
                 tmin,
                 tmax,
-            );
-            let mut out = [0f32; 8];
-            lanes::Lanes::store(t, &mut out);
-            (out, mask)
+            )
         }
     }
 }
@@ -264,11 +253,12 @@ pub fn nearest_lane(t: &[f32], mut mask: u32) -> Option<(usize, f32)> {
 }
 
 /// The triangle test written once over SIMD lanes: SSE for one
-/// block, AVX for two blocks side by side. The same operations in the
+/// block, AVX for eight lanes (a record, or two blocks side by side). The same operations in the
 /// same order as [`Triangle::intersect`], lane by lane, so both widths
 /// return its bits.
 #[cfg(target_arch = "x86_64")]
 mod lanes {
+    use crate::geometry::Ray;
     use std::arch::x86_64::*;
 
     /// One SIMD width's operations. Every method is an intrinsic; the
@@ -436,6 +426,25 @@ mod lanes {
             (t, ok.mask())
         }
     }
+
+    /// [`hit_test`] over eight lanes whose rows (`v0`, `e1`, `e2`, `ng`)
+    /// are loaded, with the ray broadcast from memory; the distances and
+    /// the mask of lanes hit.
+    ///
+    /// # Safety
+    /// The CPU must have AVX.
+    #[inline(always)]
+    pub unsafe fn hit_test_avx(rows: [[__m256; 3]; 4], ray: &Ray, tmin: f32, tmax: f32) -> ([f32; 8], u32) {
+        // SAFETY (caller): AVX.
+        unsafe {
+            let splat = |v: &glam::Vec3A| [&v.x, &v.y, &v.z].map(|c| _mm256_broadcast_ss(c));
+            let [v0, e1, e2, ng] = rows;
+            let (t, mask) = hit_test::<__m256>(v0, e1, e2, ng, splat(&ray.origin), splat(&ray.direction), tmin, tmax);
+            let mut out = [0f32; 8];
+            Lanes::store(t, &mut out);
+            (out, mask)
+        }
+    }
 }
 
 /// A ray with its components splatted across SIMD lanes once per ray.
@@ -486,6 +495,31 @@ mod tests {
         ]
     }
 
+    /// Every lane of a test's result (`t`, `mask`) against the scalar test
+    /// of `tris[first + lane]` (a lane past the end must miss): the same
+    /// hits and the same bits of `t`.
+    fn lanes_match_scalar(
+        t: &[f32],
+        mask: u32,
+        tris: &[Triangle],
+        first: usize,
+        ray: &Ray,
+        tmin: f32,
+        tmax: f32,
+    ) -> Result<(), TestCaseError> {
+        for (lane, &t_lane) in t.iter().enumerate() {
+            let expected = tris.get(first + lane).and_then(|tri| tri.intersect(ray, tmin, tmax));
+            let got = (mask & (1 << lane) != 0).then_some(t_lane);
+            prop_assert_eq!(
+                expected.map(f32::to_bits),
+                got.map(f32::to_bits),
+                "lane {}",
+                first + lane
+            );
+        }
+        Ok(())
+    }
+
     proptest! {
         #![proptest_config(ProptestConfig { cases: 4000, ..ProptestConfig::default() })]
 
@@ -503,11 +537,7 @@ mod tests {
             let block = Tri4::new(&tris);
             let ray = Ray::new(o, d);
             let (t, mask) = block.intersect(&Ray4::new(&ray), tmin, tmax);
-            for (lane, &t_lane) in t.iter().enumerate() {
-                let expected = tris.get(lane).and_then(|tri| tri.intersect(&ray, tmin, tmax));
-                let got = (mask & (1 << lane) != 0).then_some(t_lane);
-                prop_assert_eq!(expected.map(f32::to_bits), got.map(f32::to_bits), "lane {}", lane);
-            }
+            lanes_match_scalar(&t, mask, &tris, 0, &ray, tmin, tmax)?;
             prop_assert_eq!((t, mask).1, block.intersect_scalar(&ray, tmin, tmax).1);
         }
 
@@ -535,11 +565,7 @@ mod tests {
             for (k, record) in records.iter().enumerate() {
                 // SAFETY: AVX detected.
                 let (t, mask) = unsafe { record.intersect_avx(&ray, tmin, tmax) };
-                for (lane, &t_lane) in t.iter().enumerate() {
-                    let expected = tris.get(8 * k + lane).and_then(|tri| tri.intersect(&ray, tmin, tmax));
-                    let got = (mask & (1 << lane) != 0).then_some(t_lane);
-                    prop_assert_eq!(expected.map(f32::to_bits), got.map(f32::to_bits), "record {} lane {}", k, lane);
-                }
+                lanes_match_scalar(&t, mask, &tris, 8 * k, &ray, tmin, tmax)?;
             }
         }
 
@@ -564,11 +590,7 @@ mod tests {
             let ray = Ray::new(o, d);
             // SAFETY: AVX detected.
             let (t, mask) = unsafe { Tri4::intersect_two_avx(&pair[0], &pair[1], &ray, tmin, tmax) };
-            for (lane, &t_lane) in t.iter().enumerate() {
-                let expected = tris.get(lane).and_then(|tri| tri.intersect(&ray, tmin, tmax));
-                let got = (mask & (1 << lane) != 0).then_some(t_lane);
-                prop_assert_eq!(expected.map(f32::to_bits), got.map(f32::to_bits), "lane {}", lane);
-            }
+            lanes_match_scalar(&t, mask, &tris, 0, &ray, tmin, tmax)?;
         }
     }
 }
