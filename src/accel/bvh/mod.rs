@@ -130,6 +130,18 @@ pub(crate) fn widen(t: f32, origin_slack: f32) -> f32 {
     t + t.abs() * (32.0 * f32::EPSILON) + origin_slack
 }
 
+/// Node `index` of a walk, unchecked: every index a walk reads is the root
+/// (0, in a non-empty array) or a child word the build wrote, which
+/// [`collapse`] only writes as the index of a node it pushed. The bounds
+/// check was two instructions at every node test, about 2% of a bounce
+/// ray's.
+#[inline(always)]
+fn node_at<const W: usize>(nodes: &[Node<W>], index: u32) -> &Node<W> {
+    debug_assert!((index as usize) < nodes.len(), "node {index} of {}", nodes.len());
+    // SAFETY: as above; `debug_assert` holds the invariant in tests.
+    unsafe { nodes.get_unchecked(index as usize) }
+}
+
 /// The lanes `0..n` of a test, as a mask.
 #[inline(always)]
 fn lanes_below(n: usize) -> u32 {
@@ -674,7 +686,28 @@ impl Bvh {
             first.is_multiple_of(2) || count <= 4,
             "a leaf of two blocks on an odd block"
         );
-        (&self.tri8[first >> 1], lanes_below(count) << (4 * (first & 1)))
+        debug_assert!(
+            first >> 1 < self.tri8.len(),
+            "record {} of {}",
+            first >> 1,
+            self.tri8.len()
+        );
+        // SAFETY: a leaf word names blocks the leaf writer wrote, and
+        // `Tri8::pack` makes a record of every pair of them (the test
+        // `walks_read_only_what_the_build_wrote` holds it).
+        let record = unsafe { self.tri8.get_unchecked(first >> 1) };
+        (record, lanes_below(count) << (4 * (first & 1)))
+    }
+
+    /// The primitive of lane `lane` of the 8-wide leaf record starting at
+    /// block `first`, unchecked as the record is ([`Bvh::leaf_record`]):
+    /// the lane is one of the leaf's, so inside the blocks it wrote.
+    #[inline(always)]
+    fn record_prim(&self, first: usize, lane: usize) -> PrimRef {
+        let index = 8 * (first >> 1) + lane;
+        debug_assert!(index < self.prims.len(), "primitive {index} of {}", self.prims.len());
+        // SAFETY: as above.
+        unsafe { *self.prims.get_unchecked(index) }
     }
 
     /// Bytes the structure itself takes (nodes, leaf references, the
@@ -757,7 +790,7 @@ impl Bvh {
                 *t_best = t;
                 *best = Some(Hit {
                     t,
-                    prim: self.prims[8 * (first >> 1) + lane],
+                    prim: self.record_prim(first, lane),
                 });
             }
             return;
@@ -885,7 +918,7 @@ impl Bvh {
         let mut cur = 0u32;
         loop {
             if cur & LEAF_BIT == 0 {
-                let node = &nodes[cur as usize];
+                let node = node_at(nodes, cur);
                 let (_, mut mask) = boxes.test(&node.boxes, tmin, t_limit);
                 if mask != 0 {
                     let first = mask.trailing_zeros() as usize;
@@ -966,7 +999,7 @@ impl<'r, const W: usize, T: BoxTest<W>> ClosestWalk<'r, W, T> {
     ) -> bool {
         let cur = self.cur;
         if cur & LEAF_BIT == 0 {
-            let node = &nodes[cur as usize];
+            let node = node_at(nodes, cur);
             let (dist, mut mask) = self.boxes.test(&node.boxes, self.tmin, self.cull);
             if mask != 0 {
                 let first = mask.trailing_zeros() as usize;
@@ -1433,19 +1466,7 @@ mod tests {
     /// record lanes its primitive references name.
     #[test]
     fn eight_wide_leaves_are_one_record_each() {
-        let mut world = World::default();
-        // Clusters of 1 to 9 triangles far apart: leaves of every size.
-        let mut k = 0;
-        for cluster in 0..60 {
-            for _ in 0..(cluster * 7 % 9 + 1) {
-                let base = Vec3::new(100.0 * cluster as f32, 0.1 * k as f32, 0.0);
-                world
-                    .triangles
-                    .push(Triangle::new(base, base + Vec3::X, base + Vec3::Y, false));
-                world.triangle_materials.push(0);
-                k += 1;
-            }
-        }
+        let world = clustered_world(60, 0);
         let (nodes, prims, tri4) = Bvh::build_nodes::<8>(&world);
         let records = Tri8::pack(&tri4);
         let mut seen = vec![0; world.triangles.len()];
@@ -1482,6 +1503,65 @@ mod tests {
             pairs > 0 && odd_singles > 0,
             "leaves of both kinds: {pairs} {odd_singles}"
         );
+    }
+
+    /// What the walks read without bounds checks ([`node_at`],
+    /// [`Bvh::leaf_record`], [`Bvh::record_prim`]) is inside the arrays
+    /// the build wrote: every inner child word names a node, every leaf
+    /// word primitives, and a triangle leaf its blocks or record; for
+    /// both widths, over leaves of every size, of triangles and of other
+    /// shapes, and the smallest worlds.
+    #[test]
+    fn walks_read_only_what_the_build_wrote() {
+        fn check<const W: usize>(world: &World) {
+            let (nodes, prims, tri4) = Bvh::build_nodes::<W>(world);
+            let records = Tri8::pack(&tri4);
+            assert_eq!(nodes.is_empty(), world.bounded_prims().next().is_none());
+            for node in &nodes {
+                for &c in &node.child {
+                    if c & LEAF_BIT == 0 {
+                        assert!((c as usize) < nodes.len(), "node {c} of {}", nodes.len());
+                        continue;
+                    }
+                    let (first, count) = leaf_range(c);
+                    assert!(4 * first + count <= prims.len());
+                    if c & GENERIC_BIT == 0 && count > 0 {
+                        assert!(first + blocks(count) <= tri4.len());
+                        assert!(first >> 1 < records.len());
+                    }
+                }
+            }
+        }
+        for (clusters, spheres) in [(0, 0), (1, 0), (0, 1), (60, 0), (60, 25)] {
+            let world = clustered_world(clusters, spheres);
+            check::<4>(&world);
+            check::<8>(&world);
+        }
+    }
+
+    /// Clusters of 1 to 9 triangles far apart (leaves of every size),
+    /// and `spheres` spheres among them (leaves of other shapes).
+    fn clustered_world(clusters: usize, spheres: usize) -> World {
+        let mut world = World::default();
+        let mut k = 0;
+        for cluster in 0..clusters {
+            for _ in 0..(cluster * 7 % 9 + 1) {
+                let base = Vec3::new(100.0 * cluster as f32, 0.1 * k as f32, 0.0);
+                world
+                    .triangles
+                    .push(Triangle::new(base, base + Vec3::X, base + Vec3::Y, false));
+                world.triangle_materials.push(0);
+                k += 1;
+            }
+        }
+        for i in 0..spheres {
+            world.spheres.push(crate::geometry::Sphere {
+                center: Vec3::new(37.0 * i as f32, 1.0, 0.5),
+                radius: 0.4,
+            });
+            world.sphere_materials.push(0);
+        }
+        world
     }
 
     /// An item keeps its primitive and its three bins through the build's
