@@ -955,6 +955,7 @@ struct ClosestWalk<'r, const W: usize, T> {
     tmin: f32,
     t_best: f32,
     best: Option<Hit>,
+    /// [`origin_slack`] of the ray once worked out, NaN before.
     slack: f32,
     cull: f32,
     cur: u32,
@@ -968,19 +969,35 @@ impl<'r, const W: usize, T: BoxTest<W>> ClosestWalk<'r, W, T> {
     fn new(world: &World, ray: &'r Ray, boxes: T, tmin: f32, tmax: f32, prefetch: bool, stats: &mut RayStats) -> Self {
         let best = world.closest_plane(ray, tmin, tmax, stats);
         let t_best = best.map_or(tmax, |h| h.t);
-        let slack = origin_slack(ray);
-        ClosestWalk {
+        let mut walk = ClosestWalk {
             ray,
             ray4: Ray4::new(ray),
             boxes,
             tmin,
             t_best,
             best,
-            slack,
-            cull: widen(t_best, slack),
+            slack: f32::NAN,
+            cull: t_best,
             cur: 0,
             fetch: prefetch && best.is_none(),
+        };
+        if t_best != f32::INFINITY {
+            walk.widen_cull();
         }
+        walk
+    }
+
+    /// `cull` for the current `t_best`, widened by the ray's
+    /// [`origin_slack`], which is worked out the first time it is needed:
+    /// an unbounded ray with no hit never needs it (`widen` leaves an
+    /// infinite distance infinite), and most bounce rays hit nothing, so
+    /// they skip its division and maxima (about 20 instructions a ray).
+    #[inline(always)]
+    fn widen_cull(&mut self) {
+        if self.slack.is_nan() {
+            self.slack = origin_slack(self.ray);
+        }
+        self.cull = widen(self.t_best, self.slack);
     }
 
     /// Tests `cur` and moves on to the next node or leaf to test; false
@@ -1062,7 +1079,7 @@ impl<'r, const W: usize, T: BoxTest<W>> ClosestWalk<'r, W, T> {
                 stats,
             );
             if self.t_best != before {
-                self.cull = widen(self.t_best, self.slack);
+                self.widen_cull();
                 self.fetch = false;
             }
         }
