@@ -785,7 +785,13 @@ impl Bvh {
             // SAFETY: 8-wide nodes are traced only by the AVX2 and AVX-512
             // copies, on CPUs that have them.
             let (record, lanes) = self.leaf_record(first, count);
-            let (t, mask) = unsafe { record.intersect_avx(ray, tmin, *t_best) };
+            // The ray opaque here too, so the test broadcasts it from
+            // memory in the leaf rather than LLVM splatting it once per
+            // ray onto the stack (fourteen instructions of every ray's
+            // setup, for seven reloads a leaf that a broadcast does as
+            // cheaply): bunny bounce rays 741 -> 736 instructions, a ray
+            // missing the box 231 -> 220.
+            let (t, mask) = unsafe { record.intersect_avx(std::hint::black_box(ray), tmin, *t_best) };
             if let Some((lane, t)) = nearest_lane(&t, mask & lanes) {
                 *t_best = t;
                 *best = Some(Hit {
@@ -814,8 +820,10 @@ impl Bvh {
             // ray even on a mesh, which has no such leaf (bunny bounce rays
             // 820 -> 785 instructions in the kernel). A function of its own
             // did the same for the setup but cost the loop more: the call
-            // clobbers every vector register.
-            let ray = std::hint::black_box(ray);
+            // clobbers every vector register. The world likewise: without
+            // it the loads of its shape arrays were hoisted and spilled
+            // (bunny bounce rays 754 -> 741 instructions).
+            let (ray, world) = std::hint::black_box((ray, world));
             for &p in &self.prims[4 * first..4 * first + count] {
                 if let Some(t) = world.intersect_prim(p, ray, tmin, *t_best, stats) {
                     *t_best = t;
@@ -843,7 +851,7 @@ impl Bvh {
         if W == 8 && entry & GENERIC_BIT == 0 {
             // SAFETY: as in `leaf_closest`.
             let (record, lanes) = self.leaf_record(first, count);
-            let (_, mask) = unsafe { record.intersect_avx(ray, tmin, tmax) };
+            let (_, mask) = unsafe { record.intersect_avx(std::hint::black_box(ray), tmin, tmax) };
             let mask = (mask & lanes) >> (4 * (first & 1));
             // The lanes a one-at-a-time loop would have tested.
             stats.intersections += if mask != 0 {
@@ -859,7 +867,7 @@ impl Bvh {
             hit.is_some()
         } else {
             // As in `leaf_closest`.
-            let ray = std::hint::black_box(ray);
+            let (ray, world) = std::hint::black_box((ray, world));
             self.prims[4 * first..4 * first + count]
                 .iter()
                 .any(|&p| world.intersect_prim(p, ray, tmin, tmax, stats).is_some())
