@@ -252,10 +252,10 @@ pub fn nearest_lane(t: &[f32], mut mask: u32) -> Option<(usize, f32)> {
     best
 }
 
-/// The triangle test written once over SIMD lanes: SSE for one
-/// block, AVX for eight lanes (a record, or two blocks side by side). The same operations in the
-/// same order as [`Triangle::intersect`], lane by lane, so both widths
-/// return its bits.
+/// The triangle test written once over SIMD lanes: SSE for one block, AVX
+/// for eight lanes (a record, or two blocks side by side). The same
+/// operations in the same order as [`Triangle::intersect`], lane by lane,
+/// so both widths return its bits.
 #[cfg(target_arch = "x86_64")]
 mod lanes {
     use crate::geometry::Ray;
@@ -495,6 +495,22 @@ mod tests {
         ]
     }
 
+    /// Up to `most` triangles of [`vec`] corners.
+    fn triangles(most: usize) -> impl Strategy<Value = Vec<Triangle>> {
+        prop::collection::vec((vec(), vec(), vec()), 0..=most)
+            .prop_map(|v| v.into_iter().map(|(a, b, c)| Triangle::new(a, b, c, false)).collect())
+    }
+
+    /// Interval starts: zero, unbounded, and past the origin.
+    fn tmins() -> impl Strategy<Value = f32> {
+        prop_oneof![Just(0.0f32), Just(f32::NEG_INFINITY), Just(1e-3f32)]
+    }
+
+    /// Interval ends: unbounded, or cutting some hits off.
+    fn tmaxs() -> impl Strategy<Value = f32> {
+        prop_oneof![Just(f32::INFINITY), 0.5f32..8.0]
+    }
+
     /// Every lane of a test's result (`t`, `mask`) against the scalar test
     /// of `tris[first + lane]` (a lane past the end must miss): the same
     /// hits and the same bits of `t`.
@@ -527,18 +543,17 @@ mod tests {
         /// triangle test returns: the same hits and the same bits of t.
         #[test]
         fn simd_block_matches_scalar_triangles(
-            verts in prop::collection::vec((vec(), vec(), vec()), 0..=4),
+            tris in triangles(4),
             o in vec(),
             d in vec(),
-            tmin in prop_oneof![Just(0.0f32), Just(f32::NEG_INFINITY), Just(1e-3f32)],
-            tmax in prop_oneof![Just(f32::INFINITY), 0.5f32..8.0],
+            tmin in tmins(),
+            tmax in tmaxs(),
         ) {
-            let tris: Vec<Triangle> = verts.iter().map(|&(a, b, c)| Triangle::new(a, b, c, false)).collect();
             let block = Tri4::new(&tris);
             let ray = Ray::new(o, d);
             let (t, mask) = block.intersect(&Ray4::new(&ray), tmin, tmax);
             lanes_match_scalar(&t, mask, &tris, 0, &ray, tmin, tmax)?;
-            prop_assert_eq!((t, mask).1, block.intersect_scalar(&ray, tmin, tmax).1);
+            prop_assert_eq!(mask, block.intersect_scalar(&ray, tmin, tmax).1);
         }
 
         /// A packed record (the 8-wide BVH's leaves) returns, lane by
@@ -547,17 +562,16 @@ mod tests {
         #[cfg(target_arch = "x86_64")]
         #[test]
         fn packed_records_match_scalar_triangles(
-            verts in prop::collection::vec((vec(), vec(), vec()), 0..=12),
+            tris in triangles(12),
             o in vec(),
             d in vec(),
-            tmin in prop_oneof![Just(0.0f32), Just(f32::NEG_INFINITY), Just(1e-3f32)],
-            tmax in prop_oneof![Just(f32::INFINITY), 0.5f32..8.0],
+            tmin in tmins(),
+            tmax in tmaxs(),
         ) {
             if !std::arch::is_x86_feature_detected!("avx") {
                 // Its user (the 8-wide BVH) never runs here.
                 return Ok(());
             }
-            let tris: Vec<Triangle> = verts.iter().map(|&(a, b, c)| Triangle::new(a, b, c, false)).collect();
             let blocks: Vec<Tri4> = tris.chunks(4).map(Tri4::new).collect();
             let records = Tri8::pack(&blocks);
             prop_assert_eq!(records.len(), blocks.len().div_ceil(2));
@@ -569,22 +583,21 @@ mod tests {
             }
         }
 
-        /// Two blocks tested as one 8-lane AVX test (the 8-wide BVH's
-        /// leaves) return, lane by lane, what the scalar test returns.
+        /// Two blocks tested as one 8-lane AVX test (the grid's AVX-512
+        /// copy) return, lane by lane, what the scalar test returns.
         #[cfg(target_arch = "x86_64")]
         #[test]
         fn two_blocks_match_scalar_triangles(
-            verts in prop::collection::vec((vec(), vec(), vec()), 0..=8),
+            tris in triangles(8),
             o in vec(),
             d in vec(),
-            tmin in prop_oneof![Just(0.0f32), Just(f32::NEG_INFINITY), Just(1e-3f32)],
-            tmax in prop_oneof![Just(f32::INFINITY), 0.5f32..8.0],
+            tmin in tmins(),
+            tmax in tmaxs(),
         ) {
             if !std::arch::is_x86_feature_detected!("avx") {
                 // Its users (the 8-wide BVH, the grid's AVX-512 copy) never run here.
                 return Ok(());
             }
-            let tris: Vec<Triangle> = verts.iter().map(|&(a, b, c)| Triangle::new(a, b, c, false)).collect();
             let (low, high) = tris.split_at(tris.len().min(4));
             let pair = [Tri4::new(low), Tri4::new(high)];
             let ray = Ray::new(o, d);
