@@ -9,7 +9,7 @@
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use glam::Vec3;
-use gridtrace::accel::bvh::{BoxTest, Boxes, OctantTest, Ray4, SlabRay, Tri4, intersect_scalar};
+use gridtrace::accel::bvh::{Aligned, BoxTest, Boxes, OctantTest, Ray4, SlabRay, Tri4, intersect_scalar};
 use gridtrace::accel::grid::GridGeometry;
 use gridtrace::geometry::{Aabb, Ray, Triangle};
 use std::hint::black_box;
@@ -100,7 +100,9 @@ fn kernels(c: &mut Criterion) {
         }
         boxes
     }
-    let (boxes4, boxes8) = (diagonal_boxes::<4>(), diagonal_boxes::<8>());
+    // The AVX test's loads need the 8-wide rows on a 32-byte boundary, as
+    // a node has them (`Avx2::new`).
+    let (boxes4, boxes8) = (diagonal_boxes::<4>(), Aligned(diagonal_boxes::<8>()));
     let slab = SlabRay::new(Vec3::new(-5.0, -4.9, -5.1), Vec3::new(1.0, 1.0, 1.0).normalize());
     let octant = OctantTest::<0>::new(&slab);
     c.bench_function("ray/4 boxes (SSE octant)", |b| {
@@ -117,13 +119,13 @@ fn kernels(c: &mut Criterion) {
             b.iter_custom(|iters| {
                 let start = std::time::Instant::now();
                 // SAFETY: AVX2 and FMA detected.
-                black_box(unsafe { avx2_box_tests(&avx, &boxes8, iters) });
+                black_box(unsafe { avx2_box_tests(&avx, &boxes8.0, iters) });
                 start.elapsed()
             })
         });
     }
     c.bench_function("ray/8 boxes (scalar general)", |b| {
-        b.iter(|| intersect_scalar(black_box(&boxes8), black_box(&slab), 0.0, f32::INFINITY))
+        b.iter(|| intersect_scalar(black_box(&boxes8.0), black_box(&slab), 0.0, f32::INFINITY))
     });
 
     let grid = GridGeometry::new(Aabb::new(Vec3::splat(-1.0), Vec3::splat(1.0)), [64, 64, 64]);

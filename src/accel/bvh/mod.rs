@@ -18,7 +18,8 @@ mod tri4;
 pub use simd::Avx2;
 use simd::with_box_test;
 pub use simd::{
-    BoxTest, Boxes, Boxes4, Boxes8, GeneralTest, OctantTest, SlabRay, intersect_octant_scalar, intersect_scalar,
+    Aligned, BoxTest, Boxes, Boxes4, Boxes8, GeneralTest, OctantTest, SlabRay, intersect_octant_scalar,
+    intersect_scalar,
 };
 pub(crate) use tri4::nearest_lane;
 pub use tri4::{Ray4, Tri4, Tri8};
@@ -53,19 +54,49 @@ const GENERIC_BIT: u32 = 1 << 30;
 /// child to read: behind the boxes they had a line of their own, fetched
 /// only after the test, one more cache miss on each step down a large tree
 /// (terrain bounce rays 14% slower).
+///
+/// The leaf hints take what was padding, so the size stays two and four
+/// lines: the end of an 8-wide node's fourth line, and the end of a 4-wide
+/// node's second (its rows follow the child words at once, as [`Boxes`] is
+/// 16-byte aligned).
 #[derive(Clone, Copy, Debug)]
 #[repr(C, align(64))]
 struct Node<const W: usize> {
     /// Inner lanes: index of the child node. Leaf lanes: [`leaf_entry`].
     child: [u32; W],
     boxes: Boxes<W>,
+    /// Inner lanes: the first block of the child's own leaves (the leaf
+    /// lanes of that child, which the collapse writes next to each other),
+    /// or [`NO_HINT`] when the child has none; leaf lanes: [`NO_HINT`]. A
+    /// walk that steps into the child asks for those blocks' lines with
+    /// the child's own ([`Bvh::prefetch_child_leaves`]). Only ever a
+    /// prefetch address: nothing reads through it.
+    leaf_hint: [u32; W],
 }
+
+// Two and four lines, and the 8-wide rows on a 32-byte boundary, as the
+// AVX test's aligned loads need (`Avx2::new`).
+const _: () = assert!(size_of::<Node<4>>() == 128 && size_of::<Node<8>>() == 256);
+const _: () = assert!(std::mem::offset_of!(Node<8>, boxes).is_multiple_of(32) && align_of::<Node<8>>() >= 32);
+
+/// [`Node::leaf_hint`] of a lane with no leaves below it to ask for.
+const NO_HINT: u32 = u32::MAX;
+
+/// How much of a child's own leaves a step into it asks for: two 8-wide
+/// records (four 4-wide blocks). On the 1M-triangle terrain (interleaved
+/// runs, one thread, medians) bounce rays ran 0.7 to 5% faster with it
+/// (the more, the busier the machine's memory), shadow queries of the same
+/// rays 7 to 10%, primary rays 2.7%; 8 and 16 lines did no better, and
+/// asking for the pushed children's leaves too, or going on after the
+/// first hit, did not pay.
+const LEAF_HINT_BYTES: usize = 12 * 64;
 
 impl<const W: usize> Default for Node<W> {
     fn default() -> Self {
         Node {
             boxes: Boxes::EMPTY,
             child: [0; W],
+            leaf_hint: [NO_HINT; W],
         }
     }
 }
@@ -530,12 +561,14 @@ fn partition(items: &mut [Item], left: impl Fn(&Item) -> bool) -> usize {
 
 /// Turns binary node `index` into a `W`-wide node by pulling up
 /// grandchildren, always opening the child with the largest surface area.
+/// Returns the node's index and the first block of its own leaves (its
+/// [`Node::leaf_hint`] in the parent).
 fn collapse<const W: usize>(
     binary: &[BinaryNode],
     index: usize,
     nodes: &mut Vec<Node<W>>,
     leaves: &mut LeafWriter,
-) -> u32 {
+) -> (u32, u32) {
     let mut lane_store = [0usize; W];
     let mut len = match &binary[index] {
         BinaryNode::Inner { left, right, .. } => {
@@ -566,20 +599,22 @@ fn collapse<const W: usize>(
     let me = nodes.len();
     nodes.push(Node::default());
     let mut node = Node::<W>::default();
+    let mut first_leaf_block = NO_HINT;
     for (lane, &c) in lanes.iter().enumerate() {
         let b = binary[c].bounds();
         node.boxes.set(lane, b.min, b.max);
         match binary[c] {
             BinaryNode::Leaf { start, count, .. } => {
                 node.child[lane] = leaves.write(start, count);
+                first_leaf_block = first_leaf_block.min(leaf_range(node.child[lane]).0 as u32);
             }
             BinaryNode::Inner { .. } => {
-                node.child[lane] = collapse(binary, c, nodes, leaves);
+                (node.child[lane], node.leaf_hint[lane]) = collapse(binary, c, nodes, leaves);
             }
         }
     }
     nodes[me] = node;
-    me as u32
+    (me as u32, first_leaf_block)
 }
 
 impl Bvh {
@@ -764,6 +799,32 @@ impl Bvh {
         }
     }
 
+    /// Asks for the first [`LEAF_HINT_BYTES`] of a child's own leaves
+    /// (`hint` is its [`Node::leaf_hint`]) as a walk steps into the child:
+    /// the child's test picks one of them often, and its lines then come
+    /// with the child's own instead of a memory wait after the test (as
+    /// Embree's layout, which puts a node's leaves after it in memory,
+    /// gets from the hardware's prefetchers).
+    #[inline(always)]
+    fn prefetch_child_leaves(&self, hint: u32) {
+        #[cfg(target_arch = "x86_64")]
+        if hint != NO_HINT {
+            use std::arch::x86_64::{_MM_HINT_T0, _mm_prefetch};
+            let start = if self.tri8.is_empty() {
+                self.tri4.as_ptr().wrapping_add(hint as usize) as *const i8
+            } else {
+                self.tri8.as_ptr().wrapping_add(hint as usize >> 1) as *const i8
+            };
+            for offset in (0..LEAF_HINT_BYTES).step_by(64) {
+                // SAFETY: prefetching never faults; an address past the
+                // arrays is only a hint.
+                unsafe { _mm_prefetch::<_MM_HINT_T0>(start.wrapping_add(offset)) };
+            }
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        let _ = hint;
+    }
+
     /// Tests a leaf for a hit nearer than `*t_best`, updating it and `best`.
     #[inline(always)]
     #[allow(clippy::too_many_arguments)]
@@ -892,7 +953,14 @@ impl Bvh {
         let mut walk = ClosestWalk::new(world, ray, boxes, tmin, tmax, self.prefetch_pushed, stats);
         if !nodes.is_empty() {
             let mut stack = Stack::new();
-            while walk.step(&mut stack, self, nodes, world, stats) {}
+            // A copy of the walk without the prefetches for structures
+            // that do not ask for them, so those pay no check for it at
+            // every step down (bunny bounce rays 2% slower with the checks).
+            if self.prefetch_pushed {
+                while walk.step::<true>(&mut stack, self, nodes, world, stats) {}
+            } else {
+                while walk.step::<false>(&mut stack, self, nodes, world, stats) {}
+            }
         }
         walk.best
     }
@@ -917,11 +985,32 @@ impl Bvh {
         if nodes.is_empty() {
             return false;
         }
+        // Two copies, as for the closest hit.
+        if self.prefetch_pushed {
+            self.any_walk::<W, T, true>(nodes, world, ray, boxes, tmin, tmax, stats)
+        } else {
+            self.any_walk::<W, T, false>(nodes, world, ray, boxes, tmin, tmax, stats)
+        }
+    }
+
+    /// [`Bvh::any`]'s walk of a non-empty tree, prefetching where `FETCH`.
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    fn any_walk<const W: usize, T: BoxTest<W>, const FETCH: bool>(
+        &self,
+        nodes: &[Node<W>],
+        world: &World,
+        ray: &Ray,
+        boxes: T,
+        tmin: f32,
+        tmax: f32,
+        stats: &mut RayStats,
+    ) -> bool {
         let ray4 = Ray4::new(ray);
         let t_limit = widen(tmax, origin_slack(ray));
         // Until it stops, a shadow ray has no hit: it prefetches what it
         // pushes wherever the structure does.
-        let fetch = self.prefetch_pushed;
+        let fetch = FETCH;
         let mut stack = Stack::<u32>::new();
         let mut cur = 0u32;
         loop {
@@ -940,6 +1029,9 @@ impl Bvh {
                         stack.push(node.child[lane]);
                     }
                     cur = node.child[first];
+                    if fetch {
+                        self.prefetch_child_leaves(node.leaf_hint[first]);
+                    }
                     continue;
                 }
             } else if self.leaf_any::<W>(world, cur, ray, &ray4, tmin, tmax, stats) {
@@ -1014,7 +1106,7 @@ impl<'r, const W: usize, T: BoxTest<W>> ClosestWalk<'r, W, T> {
     /// the walk so the walk's few words stay in registers (inside, the
     /// single-ray traversal ran 9% more instructions).
     #[inline(always)]
-    fn step(
+    fn step<const FETCH: bool>(
         &mut self,
         stack: &mut Stack<(u32, f32)>,
         bvh: &Bvh,
@@ -1031,6 +1123,9 @@ impl<'r, const W: usize, T: BoxTest<W>> ClosestWalk<'r, W, T> {
                 mask &= mask - 1;
                 if mask == 0 {
                     self.cur = node.child[first];
+                    if FETCH && self.fetch {
+                        bvh.prefetch_child_leaves(node.leaf_hint[first]);
+                    }
                     return true;
                 }
                 let second = mask.trailing_zeros() as usize;
@@ -1042,8 +1137,10 @@ impl<'r, const W: usize, T: BoxTest<W>> ClosestWalk<'r, W, T> {
                     // (on a tie, the lower lane) and go on with the near
                     // one, no sort.
                     let (near, far) = if a.1 < b.1 { (a, b) } else { (b, a) };
-                    if self.fetch {
+                    if FETCH && self.fetch {
                         bvh.prefetch(nodes, far.0);
+                        let near_lane = if a.1 < b.1 { first } else { second };
+                        bvh.prefetch_child_leaves(node.leaf_hint[near_lane]);
                     }
                     stack.push(far);
                     self.cur = near.0;
@@ -1053,7 +1150,7 @@ impl<'r, const W: usize, T: BoxTest<W>> ClosestWalk<'r, W, T> {
                 // nearest is on top (equal distances keep lane order, the
                 // later lane on top), and go on with it.
                 let run = stack.len;
-                if self.fetch {
+                if FETCH && self.fetch {
                     bvh.prefetch(nodes, a.0);
                     bvh.prefetch(nodes, b.0);
                 }
@@ -1062,7 +1159,7 @@ impl<'r, const W: usize, T: BoxTest<W>> ClosestWalk<'r, W, T> {
                 while mask != 0 {
                     let lane = mask.trailing_zeros() as usize;
                     mask &= mask - 1;
-                    if self.fetch {
+                    if FETCH && self.fetch {
                         bvh.prefetch(nodes, node.child[lane]);
                     }
                     stack.sort_in(run, (node.child[lane], dist[lane]));
@@ -1129,14 +1226,14 @@ impl Bvh {
         let (mut stack_a, mut stack_b) = (Stack::new(), Stack::new());
         let (mut a_on, mut b_on) = (true, true);
         while a_on && b_on {
-            a_on = a.step(&mut stack_a, self, nodes, world, stats);
-            b_on = b.step(&mut stack_b, self, nodes, world, stats);
+            a_on = a.step::<false>(&mut stack_a, self, nodes, world, stats);
+            b_on = b.step::<false>(&mut stack_b, self, nodes, world, stats);
         }
         while a_on {
-            a_on = a.step(&mut stack_a, self, nodes, world, stats);
+            a_on = a.step::<false>(&mut stack_a, self, nodes, world, stats);
         }
         while b_on {
-            b_on = b.step(&mut stack_b, self, nodes, world, stats);
+            b_on = b.step::<false>(&mut stack_b, self, nodes, world, stats);
         }
         [a.best, b.best]
     }
@@ -1190,7 +1287,8 @@ macro_rules! wide_traversals {
                 stats: &mut RayStats,
             ) -> Option<Hit> {
                 with_box_test!(SlabRay::of(ray), tmin, |t| {
-                    // SAFETY: the caller's promise (which includes AVX2 and FMA).
+                    // SAFETY: the caller's promise (which includes AVX2 and
+                    // FMA); the walk tests only nodes' boxes, 32-byte aligned.
                     let t = unsafe { Avx2::<_, FUSED>::new(t) };
                     self.closest(nodes, world, ray, t, tmin, tmax, stats)
                 })
@@ -1218,8 +1316,9 @@ macro_rules! wide_traversals {
                     };
                 };
                 with_box_test!(sa, tmin[0], |t| {
-                    // SAFETY: the caller's promise (which includes AVX2 and FMA).
-                    // The two-step form: two rays' fused constants spill.
+                    // SAFETY: the caller's promise (which includes AVX2 and
+                    // FMA); nodes' boxes only, as above. The two-step form:
+                    // two rays' fused constants spill.
                     let t = unsafe { Avx2::<_, false>::new(t) };
                     let u = t.same_form(&sb);
                     self.closest_pair(nodes, world, rays, [t, u], tmin, tmax, stats)
@@ -1561,6 +1660,48 @@ mod tests {
             let world = clustered_world(clusters, spheres);
             check::<4>(&world);
             check::<8>(&world);
+        }
+    }
+
+    /// Each inner lane's leaf hint is the first block of its child's own
+    /// leaves, or none when the child has no leaf lanes; leaf lanes and
+    /// unused lanes have none. A hint names a block the build wrote, so
+    /// what a step prefetches is that child's leaves.
+    #[test]
+    fn leaf_hints_name_the_first_block_of_the_childs_own_leaves() {
+        fn check<const W: usize>(world: &World) -> usize {
+            let (nodes, _, tri4) = Bvh::build_nodes::<W>(world);
+            let used = |n: &Node<W>, lane: usize| n.boxes.planes[0][lane] <= n.boxes.planes[3][lane];
+            let mut hinted = 0;
+            for node in &nodes {
+                for lane in 0..W {
+                    let c = node.child[lane];
+                    if !used(node, lane) || c & LEAF_BIT != 0 {
+                        assert_eq!(node.leaf_hint[lane], NO_HINT, "a leaf or unused lane has a hint");
+                        continue;
+                    }
+                    let child = &nodes[c as usize];
+                    let own_leaves = (0..W)
+                        .filter(|&l| used(child, l) && child.child[l] & LEAF_BIT != 0)
+                        .map(|l| leaf_range(child.child[l]).0 as u32);
+                    assert_eq!(node.leaf_hint[lane], own_leaves.min().unwrap_or(NO_HINT));
+                    if node.leaf_hint[lane] != NO_HINT {
+                        assert!((node.leaf_hint[lane] as usize) < tri4.len());
+                        hinted += 1;
+                    }
+                }
+            }
+            hinted
+        }
+        for (clusters, spheres) in [(0, 0), (1, 0), (60, 0), (60, 25), (400, 0)] {
+            let world = clustered_world(clusters, spheres);
+            let hinted = [check::<4>(&world), check::<8>(&world)];
+            if clusters >= 60 {
+                assert!(
+                    hinted.iter().all(|&h| h > 0),
+                    "no hints in a tree of several levels: {hinted:?}"
+                );
+            }
         }
     }
 

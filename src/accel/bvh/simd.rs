@@ -64,8 +64,16 @@ use glam::{Vec3, Vec3A};
 
 /// `W` child boxes of a node, structure-of-arrays: `planes[axis]` holds the
 /// minima along that axis, `planes[3 + axis]` the maxima.
+///
+/// 16-byte aligned, as the SSE test's loads need. The AVX test's aligned
+/// loads need 32 for 8-wide rows, which a node gives them (its boxes sit at
+/// byte 32 of a 64-byte aligned node) and [`Aligned`] gives a box set of its
+/// own; [`Avx2::new`] asks for it. (Unaligned loads cost bounce rays 4.5%:
+/// LLVM then folds each row into more than one instruction. A type aligned
+/// to 32 would leave no room for a 4-wide node's leaf hints in its two
+/// lines.)
 #[derive(Clone, Copy, Debug, PartialEq)]
-#[repr(C, align(32))]
+#[repr(C, align(16))]
 pub struct Boxes<const W: usize> {
     pub planes: [[f32; W]; 6],
 }
@@ -101,6 +109,12 @@ impl<const W: usize> Default for Boxes<W> {
         Self::EMPTY
     }
 }
+
+/// A value at a 32-byte boundary: an 8-wide [`Boxes`] of its own, for the
+/// AVX test (see [`Avx2::new`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[repr(C, align(32))]
+pub struct Aligned<T>(pub T);
 
 /// A ray prepared for slab tests.
 #[derive(Clone, Copy, Debug)]
@@ -562,7 +576,11 @@ mod avx {
     /// already clamped, `tmax` already widened.
     #[inline(always)]
     pub unsafe fn octant<const S: u8>(b: &Boxes<8>, r: &OctantRay, tmin: f32, tmax: f32) -> ([f32; 8], u32) {
-        // SAFETY (caller): AVX2 and FMA; `Boxes` rows are 32-byte aligned.
+        // SAFETY (caller): AVX2 and FMA; the rows 32-byte aligned (`Avx2::new`'s promise).
+        debug_assert!(
+            (b as *const Boxes<8>).addr().is_multiple_of(32),
+            "8-wide boxes off a 32-byte boundary"
+        );
         unsafe {
             let ld = |row: usize| _mm256_load_ps(b.planes[row].as_ptr());
             let t = |a: usize, far: bool| {
@@ -593,7 +611,11 @@ mod avx {
     /// clamped, `tmax` already widened.
     #[inline(always)]
     pub unsafe fn octant_two_step<const S: u8>(b: &Boxes<8>, r: &OctantRay, tmin: f32, tmax: f32) -> ([f32; 8], u32) {
-        // SAFETY (caller): AVX2; `Boxes` rows are 32-byte aligned.
+        // SAFETY (caller): AVX2; the rows 32-byte aligned (`Avx2::new`'s promise).
+        debug_assert!(
+            (b as *const Boxes<8>).addr().is_multiple_of(32),
+            "8-wide boxes off a 32-byte boundary"
+        );
         unsafe {
             let ld = |row: usize| _mm256_load_ps(b.planes[row].as_ptr());
             let t = |a: usize, far: bool| {
@@ -620,7 +642,11 @@ mod avx {
         tmin: f32,
         tmax: f32,
     ) -> ([f32; 8], u32) {
-        // SAFETY (caller): AVX; `Boxes` rows are 32-byte aligned.
+        // SAFETY (caller): AVX; the rows 32-byte aligned (`Avx2::new`'s promise).
+        debug_assert!(
+            (b as *const Boxes<8>).addr().is_multiple_of(32),
+            "8-wide boxes off a 32-byte boundary"
+        );
         unsafe {
             let mut near = _mm256_set1_ps(tmin);
             let mut far = _mm256_set1_ps(tmax);
@@ -745,7 +771,9 @@ pub struct Avx2<T, const FUSED: bool = true>(T);
 #[cfg(target_arch = "x86_64")]
 impl<T, const FUSED: bool> Avx2<T, FUSED> {
     /// # Safety
-    /// The CPU must support AVX2 and FMA.
+    /// The CPU must support AVX2 and FMA, and every box set the test is
+    /// given must be 32-byte aligned (a node's is; one of its own, in
+    /// [`Aligned`]).
     #[inline(always)]
     pub unsafe fn new(test: T) -> Self {
         Avx2(test)
@@ -1020,7 +1048,7 @@ mod tests {
             let dir = Vec3::new(d.0 as f32, d.1 as f32 * d.3, d.2 as f32 + d.3);
             prop_assume!(dir != Vec3::ZERO);
             let r = SlabRay::new(Vec3::new(o.0, o.1, o.2), dir);
-            all_forms_agree(&b4, &b8, &r, tmin, tmax)?;
+            all_forms_agree(&b4, &Aligned(b8).0, &r, tmin, tmax)?;
         }
     }
 
@@ -1059,22 +1087,22 @@ mod tests {
             let r = SlabRay::new(origin, dir);
             let mut b4 = Boxes4::EMPTY;
             b4.set(0, lo, hi);
-            let mut b8 = Boxes8::EMPTY;
-            b8.set(0, lo, hi);
+            let mut b8 = Aligned(Boxes8::EMPTY);
+            b8.0.set(0, lo, hi);
             for tmax in [f32::INFINITY, 1.0] {
                 let mut masks = vec![
                     intersect_scalar(&b4, &r, 0.0, tmax).1,
                     intersect_octant_scalar(&b4, &r, 0.0, tmax).1,
-                    octant_fused_scalar(&b8, &r, 0.0, tmax).1,
+                    octant_fused_scalar(&b8.0, &r, 0.0, tmax).1,
                     GeneralTest::new(&r).test(&b4, 0.0, tmax).1,
                 ];
                 with_box_test!(r, 0.0, |t| masks.push(t.test(&b4, 0.0, tmax).1));
                 #[cfg(target_arch = "x86_64")]
                 if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
                     // SAFETY: AVX2 and FMA detected.
-                    with_box_test!(r, 0.0, |t| masks.push(unsafe { Avx2::<_, true>::new(t) }.test(&b8, 0.0, tmax).1));
-                    with_box_test!(r, 0.0, |t| masks.push(unsafe { Avx2::<_, false>::new(t) }.test(&b8, 0.0, tmax).1));
-                    masks.push(unsafe { Avx2::<_, true>::new(GeneralTest::new(&r)) }.test(&b8, 0.0, tmax).1);
+                    with_box_test!(r, 0.0, |t| masks.push(unsafe { Avx2::<_, true>::new(t) }.test(&b8.0, 0.0, tmax).1));
+                    with_box_test!(r, 0.0, |t| masks.push(unsafe { Avx2::<_, false>::new(t) }.test(&b8.0, 0.0, tmax).1));
+                    masks.push(unsafe { Avx2::<_, true>::new(GeneralTest::new(&r)) }.test(&b8.0, 0.0, tmax).1);
                 }
                 for (form, m) in masks.iter().enumerate() {
                     prop_assert_eq!(m & 1, 1, "form {} culls the box (tmax {})", form, tmax);
@@ -1156,8 +1184,8 @@ mod tests {
             let (lo, hi) = if negative { (face, 1.0) } else { (-1.0, face) };
             let mut b4 = Boxes4::EMPTY;
             b4.set(2, Vec3::new(lo, -1.0, -1.0), Vec3::new(hi, 1.0, 1.0));
-            let mut b8 = Boxes8::EMPTY;
-            b8.set(5, Vec3::new(lo, -1.0, -1.0), Vec3::new(hi, 1.0, 1.0));
+            let mut b8 = Aligned(Boxes8::EMPTY);
+            b8.0.set(5, Vec3::new(lo, -1.0, -1.0), Vec3::new(hi, 1.0, 1.0));
             let dx = if negative { -1.0 } else { 1.0 };
             let r = SlabRay::new(Vec3::new(origin, 0.25, 0.5), Vec3::new(dx, 0.3, -0.2));
             for tmin in [0.0, -f32::from_bits(1)] {
@@ -1165,17 +1193,17 @@ mod tests {
                 let mut masks = vec![
                     intersect_scalar(&b4, &r, tmin, f32::INFINITY).1,
                     intersect_octant_scalar(&b4, &r, tmin, f32::INFINITY).1,
-                    intersect_octant_scalar(&b8, &r, tmin, f32::INFINITY).1 >> 3,
-                    octant_fused_scalar(&b8, &r, tmin, f32::INFINITY).1 >> 3,
+                    intersect_octant_scalar(&b8.0, &r, tmin, f32::INFINITY).1 >> 3,
+                    octant_fused_scalar(&b8.0, &r, tmin, f32::INFINITY).1 >> 3,
                 ];
                 with_box_test!(r, tmin, |t| masks.push(t.test(&b4, tmin, f32::INFINITY).1));
                 #[cfg(target_arch = "x86_64")]
                 if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
                     // SAFETY: AVX2 and FMA detected.
                     with_box_test!(r, tmin, |t| masks
-                        .push(unsafe { Avx2::<_, true>::new(t) }.test(&b8, tmin, f32::INFINITY).1 >> 3));
+                        .push(unsafe { Avx2::<_, true>::new(t) }.test(&b8.0, tmin, f32::INFINITY).1 >> 3));
                     with_box_test!(r, tmin, |t| masks
-                        .push(unsafe { Avx2::<_, false>::new(t) }.test(&b8, tmin, f32::INFINITY).1 >> 3));
+                        .push(unsafe { Avx2::<_, false>::new(t) }.test(&b8.0, tmin, f32::INFINITY).1 >> 3));
                 }
                 for (form, m) in masks.iter().enumerate() {
                     assert_eq!(
