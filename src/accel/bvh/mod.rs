@@ -1338,7 +1338,8 @@ macro_rules! wide_traversals {
                 stats: &mut RayStats,
             ) -> bool {
                 with_box_test!(SlabRay::of(ray), tmin, |t| {
-                    // SAFETY: the caller's promise (which includes AVX2 and FMA).
+                    // SAFETY: the caller's promise (which includes AVX2 and
+                    // FMA); nodes' boxes only, 32-byte aligned.
                     let t = unsafe { Avx2::<_, true>::new(t) };
                     self.any(nodes, world, ray, t, tmin, tmax, stats)
                 })
