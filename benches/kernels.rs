@@ -113,7 +113,7 @@ fn kernels(c: &mut Criterion) {
     });
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
-        // SAFETY: AVX2 and FMA detected.
+        // SAFETY: AVX2 and FMA detected; the boxes it tests are `boxes8`, aligned.
         let avx = unsafe { gridtrace::accel::bvh::Avx2::new(octant) };
         c.bench_function("ray/8 boxes (AVX2 fused octant)", |b| {
             b.iter_custom(|iters| {
