@@ -806,14 +806,14 @@ impl Bvh {
     /// Embree's layout, which puts a node's leaves after it in memory,
     /// gets from the hardware's prefetchers).
     #[inline(always)]
-    fn prefetch_child_leaves(&self, hint: u32) {
+    fn prefetch_child_leaves<const W: usize>(&self, hint: u32) {
         #[cfg(target_arch = "x86_64")]
         if hint != NO_HINT {
             use std::arch::x86_64::{_MM_HINT_T0, _mm_prefetch};
-            let start = if self.tri8.is_empty() {
-                self.tri4.as_ptr().wrapping_add(hint as usize) as *const i8
-            } else {
+            let start = if W == 8 {
                 self.tri8.as_ptr().wrapping_add(hint as usize >> 1) as *const i8
+            } else {
+                self.tri4.as_ptr().wrapping_add(hint as usize) as *const i8
             };
             for offset in (0..LEAF_HINT_BYTES).step_by(64) {
                 // SAFETY: prefetching never faults; an address past the
@@ -1009,8 +1009,7 @@ impl Bvh {
         let ray4 = Ray4::new(ray);
         let t_limit = widen(tmax, origin_slack(ray));
         // Until it stops, a shadow ray has no hit: it prefetches what it
-        // pushes wherever the structure does.
-        let fetch = FETCH;
+        // pushes wherever the structure does (`FETCH`).
         let mut stack = Stack::<u32>::new();
         let mut cur = 0u32;
         loop {
@@ -1023,14 +1022,14 @@ impl Bvh {
                     while mask != 0 {
                         let lane = mask.trailing_zeros() as usize;
                         mask &= mask - 1;
-                        if fetch {
+                        if FETCH {
                             self.prefetch(nodes, node.child[lane]);
                         }
                         stack.push(node.child[lane]);
                     }
                     cur = node.child[first];
-                    if fetch {
-                        self.prefetch_child_leaves(node.leaf_hint[first]);
+                    if FETCH {
+                        self.prefetch_child_leaves::<W>(node.leaf_hint[first]);
                     }
                     continue;
                 }
@@ -1124,7 +1123,7 @@ impl<'r, const W: usize, T: BoxTest<W>> ClosestWalk<'r, W, T> {
                 if mask == 0 {
                     self.cur = node.child[first];
                     if FETCH && self.fetch {
-                        bvh.prefetch_child_leaves(node.leaf_hint[first]);
+                        bvh.prefetch_child_leaves::<W>(node.leaf_hint[first]);
                     }
                     return true;
                 }
@@ -1140,7 +1139,7 @@ impl<'r, const W: usize, T: BoxTest<W>> ClosestWalk<'r, W, T> {
                     if FETCH && self.fetch {
                         bvh.prefetch(nodes, far.0);
                         let near_lane = if a.1 < b.1 { first } else { second };
-                        bvh.prefetch_child_leaves(node.leaf_hint[near_lane]);
+                        bvh.prefetch_child_leaves::<W>(node.leaf_hint[near_lane]);
                     }
                     stack.push(far);
                     self.cur = near.0;

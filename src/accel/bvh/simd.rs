@@ -527,6 +527,16 @@ mod sse {
 #[cfg(target_arch = "x86_64")]
 mod avx {
     use super::{Boxes, FAR_SLACK, OctantRay, face_row};
+
+    /// The 8-wide rows on the 32-byte boundary the aligned loads need
+    /// (`Avx2::new`'s promise), checked in debug builds.
+    #[inline(always)]
+    fn debug_assert_aligned(b: &Boxes<8>) {
+        debug_assert!(
+            (b as *const Boxes<8>).addr().is_multiple_of(32),
+            "8-wide boxes off a 32-byte boundary"
+        );
+    }
     use std::arch::x86_64::*;
 
     #[inline(always)]
@@ -577,10 +587,7 @@ mod avx {
     #[inline(always)]
     pub unsafe fn octant<const S: u8>(b: &Boxes<8>, r: &OctantRay, tmin: f32, tmax: f32) -> ([f32; 8], u32) {
         // SAFETY (caller): AVX2 and FMA; the rows 32-byte aligned (`Avx2::new`'s promise).
-        debug_assert!(
-            (b as *const Boxes<8>).addr().is_multiple_of(32),
-            "8-wide boxes off a 32-byte boundary"
-        );
+        debug_assert_aligned(b);
         unsafe {
             let ld = |row: usize| _mm256_load_ps(b.planes[row].as_ptr());
             let t = |a: usize, far: bool| {
@@ -612,10 +619,7 @@ mod avx {
     #[inline(always)]
     pub unsafe fn octant_two_step<const S: u8>(b: &Boxes<8>, r: &OctantRay, tmin: f32, tmax: f32) -> ([f32; 8], u32) {
         // SAFETY (caller): AVX2; the rows 32-byte aligned (`Avx2::new`'s promise).
-        debug_assert!(
-            (b as *const Boxes<8>).addr().is_multiple_of(32),
-            "8-wide boxes off a 32-byte boundary"
-        );
+        debug_assert_aligned(b);
         unsafe {
             let ld = |row: usize| _mm256_load_ps(b.planes[row].as_ptr());
             let t = |a: usize, far: bool| {
@@ -643,10 +647,7 @@ mod avx {
         tmax: f32,
     ) -> ([f32; 8], u32) {
         // SAFETY (caller): AVX; the rows 32-byte aligned (`Avx2::new`'s promise).
-        debug_assert!(
-            (b as *const Boxes<8>).addr().is_multiple_of(32),
-            "8-wide boxes off a 32-byte boundary"
-        );
+        debug_assert_aligned(b);
         unsafe {
             let mut near = _mm256_set1_ps(tmin);
             let mut far = _mm256_set1_ps(tmax);
