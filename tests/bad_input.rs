@@ -220,6 +220,41 @@ fn unreadable_input_and_wrong_extension() {
     assert!(String::from_utf8_lossy(&out.stderr).contains("gridtrace demo"));
 }
 
+/// `bench --kernel` takes only a BVH copy this CPU runs, and only for the
+/// BVH; both refusals come before any file is read, and name what would do.
+#[test]
+fn bench_refuses_a_kernel_it_cannot_run() {
+    let dir = scratch_dir("bad-kernel");
+    let base = ["bench", "--obj", "absent.obj", "--rays", "absent.rays"];
+    let run = |extra: &[&str]| {
+        let args: Vec<&str> = base.iter().chain(extra).copied().collect();
+        let out = gridtrace(&args, &dir);
+        let stderr = String::from_utf8_lossy(&out.stderr).into_owned();
+        assert_eq!(out.status.code(), Some(2), "{extra:?}: {stderr}");
+        assert!(!stderr.contains("panicked"), "{stderr}");
+        stderr
+    };
+    let stderr = run(&["--kernel", "neon-16"]);
+    assert!(stderr.contains("this CPU runs the BVH kernels "), "{stderr}");
+    assert!(stderr.contains("found `neon-16`"), "{stderr}");
+    assert!(
+        stderr.contains("sse-4") || stderr.contains("scalar-4"),
+        "the 4-wide copy runs everywhere: {stderr}"
+    );
+    let stderr = run(&["--grid", "auto", "--kernel", "sse-4"]);
+    assert!(stderr.contains("it needs --accel bvh, found --accel grid"), "{stderr}");
+    // A name this CPU runs passes the check, and the missing mesh is what fails.
+    let stderr = run(&[
+        "--kernel",
+        if cfg!(target_arch = "x86_64") {
+            "sse-4"
+        } else {
+            "scalar-4"
+        },
+    ]);
+    assert!(stderr.contains("absent.obj"), "{stderr}");
+}
+
 /// A reader that stops early (`gridtrace bench ... | head -3`) closes the
 /// pipe; the binary ends quietly, by SIGPIPE as Unix tools do, instead of
 /// panicking in `println!`.

@@ -79,6 +79,9 @@ struct BenchArgs {
     threads: Option<usize>,
     repeat: usize,
     pairs: bool,
+    /// The BVH copy of the walks to time (`--kernel`), where not the one
+    /// the CPU would pick.
+    kernel: Option<String>,
 }
 
 fn parse(words: &[String]) -> Result<BenchArgs> {
@@ -91,6 +94,7 @@ fn parse(words: &[String]) -> Result<BenchArgs> {
     let mut threads = None;
     let mut repeat = 5;
     let mut pairs = false;
+    let mut kernel = None;
     let mut flags = FlagReader::new(words);
     while let Some((w, name)) = flags.next_flag() {
         let mut value = |what: &str| flags.value(what);
@@ -131,18 +135,36 @@ fn parse(words: &[String]) -> Result<BenchArgs> {
             Some("threads") => threads = Some(flags.number("a count", 1usize, 1024)?),
             Some("repeat") => repeat = flags.number("a count", 1usize, 1000)?,
             Some("pairs") => pairs = true,
+            Some("kernel") => kernel = Some(value("a BVH kernel name")?),
             _ => return Err(Error::Usage(format!("bench: unknown argument `{w}`"))),
+        }
+    }
+    let accel = accel.unwrap_or(if grid_given { AccelKind::Grid } else { AccelKind::Bvh });
+    if let Some(k) = &kernel {
+        let runs = Bvh::kernels();
+        if !matches!(accel, AccelKind::Bvh | AccelKind::Auto) {
+            return Err(Error::Usage(format!(
+                "--kernel picks the BVH's traversal code; it needs --accel bvh, found --accel {}",
+                accel_name(accel)
+            )));
+        }
+        if !runs.contains(&k.as_str()) {
+            return Err(Error::Usage(format!(
+                "--kernel: this CPU runs the BVH kernels {}, found `{k}`",
+                runs.join(", ")
+            )));
         }
     }
     Ok(BenchArgs {
         obj: obj.ok_or_else(|| Error::Usage("bench needs --obj MESH.obj".into()))?,
         rays: rays.ok_or_else(|| Error::Usage("bench needs --rays FILE.rays".into()))?,
-        accel: accel.unwrap_or(if grid_given { AccelKind::Grid } else { AccelKind::Bvh }),
+        accel,
         grid,
         query,
         threads,
         repeat,
         pairs,
+        kernel,
     })
 }
 
@@ -310,7 +332,11 @@ fn build(a: &BenchArgs, world: &World) -> Result<Built> {
             let size = a.grid.map_or(GridSpec::Auto, GridSpec::Cells);
             Built::Grid(Grid::build_nested(world, size, &policy)?)
         }
-        AccelKind::Bvh | AccelKind::Auto => Built::Bvh(Bvh::build(world)),
+        AccelKind::Bvh | AccelKind::Auto => Built::Bvh(match &a.kernel {
+            // `parse` took only a name this CPU runs.
+            Some(k) => Bvh::build_for_kernel(world, k).expect("a kernel this CPU runs"),
+            None => Bvh::build(world),
+        }),
     })
 }
 

@@ -647,6 +647,42 @@ impl Bvh {
         self
     }
 
+    /// The copies of the walks this CPU can run, by the names
+    /// [`Bvh::kernel`] gives them; the one [`Bvh::build`] picks comes first.
+    /// Lets a user of `bench` set one copy against another on one machine.
+    pub fn kernels() -> Vec<&'static str> {
+        let mut names = Vec::new();
+        #[cfg(target_arch = "x86_64")]
+        {
+            if super::cpu_has_avx2_wide() {
+                if super::cpu_has_avx512() {
+                    names.push("avx512-8");
+                }
+                names.push("avx2-8");
+            }
+            names.push("sse-4");
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        names.push("scalar-4");
+        names
+    }
+
+    /// A BVH traced by the named copy of the walks (one of
+    /// [`Bvh::kernels`]), or `None` where this CPU cannot run it. Every copy
+    /// returns the same hits (the tests hold them to it); only speed differs.
+    pub fn build_for_kernel(world: &World, kernel: &str) -> Option<Bvh> {
+        if !Self::kernels().contains(&kernel) {
+            return None;
+        }
+        let bvh = match kernel {
+            "sse-4" | "scalar-4" => Self::build_four_wide(world),
+            "avx2-8" => Self::build(world).avx2_only(),
+            _ => Self::build(world),
+        };
+        debug_assert_eq!(bvh.kernel(), kernel);
+        Some(bvh)
+    }
+
     /// Builds 4-wide nodes on any CPU (the baseline; tests compare both).
     pub fn build_four_wide(world: &World) -> Bvh {
         let (nodes, prims, tri4) = Self::build_nodes::<4>(world);
@@ -1627,6 +1663,54 @@ mod tests {
             pairs > 0 && odd_singles > 0,
             "leaves of both kinds: {pairs} {odd_singles}"
         );
+    }
+
+    /// Each copy `kernels` names builds as that copy, the first is the one
+    /// `build` picks, and all of them find the same hits; a name this CPU
+    /// cannot run, or no copy's name, builds nothing.
+    #[test]
+    fn every_kernel_this_cpu_runs_can_be_asked_for_by_name() {
+        let world = clustered_world(30, 10);
+        let names = Bvh::kernels();
+        assert_eq!(names[0], Bvh::build(&world).kernel());
+        let mut seed = 0x2545_f491_u32;
+        let mut next = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 17;
+            seed ^= seed << 5;
+            seed as f32 / u32::MAX as f32 - 0.5
+        };
+        // From in front of the clusters' plane (z = 0) towards points near
+        // a triangle's corner: some hit it, some a neighbour, some nothing.
+        let rays: Vec<Ray> = (0..500)
+            .map(|k| {
+                let tri = &world.triangles[k % world.triangles.len()];
+                let target = tri.v0 + Vec3::new(next() + 0.3, next() + 0.3, 0.0);
+                let o = Vec3::new(10.0 * next(), 10.0 * next(), 10.0 + next());
+                Ray::new(target + o, -o)
+            })
+            .collect();
+        let hits_of = |bvh: &Bvh| {
+            let mut stats = RayStats::default();
+            rays.iter()
+                .map(|r| {
+                    bvh.intersect(&world, r, 0.0, f32::INFINITY, &mut stats)
+                        .map(|h| h.t.to_bits())
+                })
+                .collect::<Vec<_>>()
+        };
+        let reference = hits_of(&Bvh::build(&world));
+        assert!(reference.iter().flatten().count() > 50, "the rays hit something");
+        for name in &names {
+            let bvh = Bvh::build_for_kernel(&world, name).expect("a copy this CPU runs");
+            assert_eq!(bvh.kernel(), *name);
+            assert_eq!(hits_of(&bvh), reference, "{name}");
+        }
+        for other in ["avx512-8", "avx2-8", "sse-4", "scalar-4", "neon-4", ""] {
+            if !names.contains(&other) {
+                assert!(Bvh::build_for_kernel(&world, other).is_none(), "{other}");
+            }
+        }
     }
 
     /// What the walks read without bounds checks ([`node_at`],
