@@ -220,8 +220,9 @@ fn unreadable_input_and_wrong_extension() {
     assert!(String::from_utf8_lossy(&out.stderr).contains("gridtrace demo"));
 }
 
-/// `bench --kernel` takes only a BVH copy this CPU runs, and only for the
-/// BVH; both refusals come before any file is read, and name what would do.
+/// `bench --kernel` takes only a copy of the BVH's or the grid's walks
+/// that this CPU runs; the refusals come before any file is read, and name
+/// what would do.
 #[test]
 fn bench_refuses_a_kernel_it_cannot_run() {
     let dir = scratch_dir("bad-kernel");
@@ -242,7 +243,10 @@ fn bench_refuses_a_kernel_it_cannot_run() {
         "the 4-wide copy runs everywhere: {stderr}"
     );
     let stderr = run(&["--grid", "auto", "--kernel", "sse-4"]);
-    assert!(stderr.contains("it needs --accel bvh, found --accel grid"), "{stderr}");
+    assert!(stderr.contains("this CPU runs the grid kernels "), "{stderr}");
+    assert!(stderr.contains("found `sse-4`"), "{stderr}");
+    let stderr = run(&["--accel", "linear", "--kernel", "sse"]);
+    assert!(stderr.contains("--accel linear has one"), "{stderr}");
     // A name this CPU runs passes the check, and the missing mesh is what fails.
     let stderr = run(&[
         "--kernel",

@@ -79,8 +79,8 @@ struct BenchArgs {
     threads: Option<usize>,
     repeat: usize,
     pairs: bool,
-    /// The BVH copy of the walks to time (`--kernel`), where not the one
-    /// the CPU would pick.
+    /// The copy of the BVH's or the grid's walks to time (`--kernel`),
+    /// where not the one the CPU would pick.
     kernel: Option<String>,
 }
 
@@ -141,16 +141,18 @@ fn parse(words: &[String]) -> Result<BenchArgs> {
     }
     let accel = accel.unwrap_or(if grid_given { AccelKind::Grid } else { AccelKind::Bvh });
     if let Some(k) = &kernel {
-        let runs = Bvh::kernels();
-        if !matches!(accel, AccelKind::Bvh | AccelKind::Auto) {
-            return Err(Error::Usage(format!(
-                "--kernel picks the BVH's traversal code; it needs --accel bvh, found --accel {}",
-                accel_name(accel)
-            )));
-        }
+        let (what, runs) = match accel {
+            AccelKind::Bvh | AccelKind::Auto => ("BVH", Bvh::kernels()),
+            AccelKind::Grid | AccelKind::Nested => ("grid", Grid::kernels()),
+            AccelKind::Linear => {
+                return Err(Error::Usage(
+                    "--kernel picks a BVH's or a grid's traversal code; --accel linear has one".into(),
+                ));
+            }
+        };
         if !runs.contains(&k.as_str()) {
             return Err(Error::Usage(format!(
-                "--kernel: this CPU runs the BVH kernels {}, found `{k}`",
+                "--kernel: this CPU runs the {what} kernels {}, found `{k}`",
                 runs.join(", ")
             )));
         }
@@ -330,7 +332,12 @@ fn build(a: &BenchArgs, world: &World) -> Result<Built> {
                 NestPolicy::FLAT
             };
             let size = a.grid.map_or(GridSpec::Auto, GridSpec::Cells);
-            Built::Grid(Grid::build_nested(world, size, &policy)?)
+            let grid = Grid::build_nested(world, size, &policy)?;
+            Built::Grid(match &a.kernel {
+                // `parse` took only a name this CPU runs.
+                Some(k) => grid.for_kernel(k).expect("a kernel this CPU runs"),
+                None => grid,
+            })
         }
         AccelKind::Bvh | AccelKind::Auto => Built::Bvh(match &a.kernel {
             // `parse` took only a name this CPU runs.

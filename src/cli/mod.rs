@@ -34,8 +34,9 @@ subcommands:
   sweep -input F -size W H [--from 1 --to 64] [--repeat 3] [--csv F] [--svg F] [render flags]
                                            time, intersections/ray, cells/ray against grid resolution
   bench --obj MESH.obj --rays FILE.rays [--accel linear|grid|nested|bvh] [--grid auto|NX,NY,NZ]
-        [--query closest|any] [--threads N] [--repeat R] [--pairs] [--kernel avx512-8|avx2-8|sse-4]
-                                           trace an embree_bench ray file; key=value figures, mismatches
+        [--query closest|any] [--threads N] [--repeat R] [--pairs] [--kernel NAME]
+                                           trace an embree_bench ray file; key=value figures, mismatches;
+                                           --kernel: one copy of the walks (BVH avx512-8|avx2-8|sse-4, grid avx512|sse)
   contact-sheet --scenes DIR [-output F]   every course command line, tiled into one labelled PNG
 ";
 

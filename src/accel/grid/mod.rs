@@ -296,6 +296,38 @@ impl Grid {
         self
     }
 
+    /// The copies of the cell walks this CPU can run, by the names
+    /// [`Grid::kernel`] gives them; the one a build picks comes first.
+    pub fn kernels() -> Vec<&'static str> {
+        let mut names = Vec::new();
+        #[cfg(target_arch = "x86_64")]
+        {
+            if crate::accel::cpu_has_avx512() {
+                names.push("avx512");
+            }
+            names.push("sse");
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        names.push("scalar");
+        names
+    }
+
+    /// The grid walked by the named copy of the cell walks (one of
+    /// [`Grid::kernels`]), or `None` where this CPU cannot run it. Every
+    /// copy returns the same hits (the tests hold them to it).
+    pub fn for_kernel(self, kernel: &str) -> Option<Self> {
+        if !Self::kernels().contains(&kernel) {
+            return None;
+        }
+        let grid = if kernel == Self::kernels()[0] {
+            self
+        } else {
+            self.baseline_only()
+        };
+        debug_assert_eq!(grid.kernel(), kernel);
+        Some(grid)
+    }
+
     /// Which copy of the cell walks runs: `sse` (the baseline; `scalar`
     /// off x86-64, whose box and triangle tests are the scalar ones) or
     /// `avx512`.
@@ -535,5 +567,70 @@ mod tests {
         assert_eq!(cells(0, Vec3::ONE), [2, 2, 2]);
         // Flat boxes keep at least one cell along the flat axis.
         assert_eq!(cells(4_000, Vec3::new(10.0, 0.001, 10.0))[1], 1);
+    }
+
+    /// Each copy `kernels` names walks as that copy, the first is the one a
+    /// build picks, child grids included, and all find the same hits; a name
+    /// this CPU cannot run gives nothing.
+    #[test]
+    fn every_kernel_this_cpu_runs_can_be_asked_for_by_name() {
+        use crate::geometry::Triangle;
+        let mut seed = 0x9e37_79b9_u32;
+        let mut next = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 17;
+            seed ^= seed << 5;
+            seed as f32 / u32::MAX as f32
+        };
+        // Triangles spread over a large box, and a dense clump in one corner
+        // that the nesting rule gives a child grid.
+        let mut world = World::default();
+        for k in 0..1200 {
+            let (centre, size) = if k < 300 {
+                (Vec3::new(next(), next(), next()) * 100.0, 3.0)
+            } else {
+                (Vec3::new(next(), next(), next()) * 2.0, 0.2)
+            };
+            let corner = |next: &mut dyn FnMut() -> f32| centre + Vec3::new(next(), next(), next()) * size;
+            let (a, b, c) = (corner(&mut next), corner(&mut next), corner(&mut next));
+            world.triangles.push(Triangle::new(a, b, c, false));
+            world.triangle_materials.push(0);
+        }
+        let build = || Grid::build_nested(&world, GridSpec::Auto, &NestPolicy::DEFAULT).unwrap();
+        assert!(build().child_count() > 0, "the clump has a child grid");
+        let rays: Vec<Ray> = (0..600)
+            .map(|k| {
+                let target = if k % 2 == 0 {
+                    Vec3::new(next(), next(), next()) * 2.0
+                } else {
+                    Vec3::new(next(), next(), next()) * 100.0
+                };
+                let origin = Vec3::new(next() - 0.5, next() - 0.5, next() - 0.5) * 300.0;
+                Ray::new(origin, target - origin)
+            })
+            .collect();
+        let hits_of = |grid: &Grid| {
+            let mut stats = RayStats::default();
+            rays.iter()
+                .map(|r| {
+                    grid.intersect(&world, r, 0.0, f32::INFINITY, &mut stats)
+                        .map(|h| h.t.to_bits())
+                })
+                .collect::<Vec<_>>()
+        };
+        let reference = hits_of(&build());
+        assert!(reference.iter().flatten().count() > 100, "the rays hit something");
+        let names = Grid::kernels();
+        assert_eq!(names[0], build().kernel());
+        for name in &names {
+            let grid = build().for_kernel(name).expect("a copy this CPU runs");
+            assert_eq!(grid.kernel(), *name);
+            assert_eq!(hits_of(&grid), reference, "{name}");
+        }
+        for other in ["avx512", "sse", "scalar", "avx2-8", ""] {
+            if !names.contains(&other) {
+                assert!(build().for_kernel(other).is_none(), "{other}");
+            }
+        }
     }
 }
