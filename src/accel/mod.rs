@@ -39,6 +39,18 @@ pub(crate) fn cpu_has_avx512() -> bool {
         && std::arch::is_x86_feature_detected!("avx512vl")
 }
 
+/// Numbers in [0, 1] for the unit tests' random scenes and rays
+/// (xorshift32): the same sequence from a seed on every run and machine.
+#[cfg(test)]
+pub(crate) fn test_numbers(mut seed: u32) -> impl FnMut() -> f32 {
+    move || {
+        seed ^= seed << 13;
+        seed ^= seed >> 17;
+        seed ^= seed << 5;
+        seed as f32 / u32::MAX as f32
+    }
+}
+
 pub trait Accelerator: Sync {
     /// Closest hit with `tmin < t < tmax`.
     fn intersect(&self, world: &World, ray: &Ray, tmin: f32, tmax: f32, stats: &mut RayStats) -> Option<Hit>;

@@ -1573,13 +1573,7 @@ mod tests {
                 world.triangle_materials.extend([0, 0]);
             }
         }
-        let mut seed = 0x9e37_79b9_u32;
-        let mut next = move || {
-            seed ^= seed << 13;
-            seed ^= seed >> 17;
-            seed ^= seed << 5;
-            seed as f32 / u32::MAX as f32
-        };
+        let mut next = crate::accel::test_numbers(0x9e37_79b9);
         // Grazing rays from just above the surface, and rays from high up.
         let rays: Vec<Ray> = (0..2000)
             .map(|k| {
@@ -1673,13 +1667,8 @@ mod tests {
         let world = clustered_world(30, 10);
         let names = Bvh::kernels();
         assert_eq!(names[0], Bvh::build(&world).kernel());
-        let mut seed = 0x2545_f491_u32;
-        let mut next = move || {
-            seed ^= seed << 13;
-            seed ^= seed >> 17;
-            seed ^= seed << 5;
-            seed as f32 / u32::MAX as f32 - 0.5
-        };
+        let mut numbers = crate::accel::test_numbers(0x2545_f491);
+        let mut next = move || numbers() - 0.5;
         // From in front of the clusters' plane (z = 0) towards points near
         // a triangle's corner: some hit it, some a neighbour, some nothing.
         let rays: Vec<Ray> = (0..500)

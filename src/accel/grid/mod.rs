@@ -575,13 +575,7 @@ mod tests {
     #[test]
     fn every_kernel_this_cpu_runs_can_be_asked_for_by_name() {
         use crate::geometry::Triangle;
-        let mut seed = 0x9e37_79b9_u32;
-        let mut next = move || {
-            seed ^= seed << 13;
-            seed ^= seed >> 17;
-            seed ^= seed << 5;
-            seed as f32 / u32::MAX as f32
-        };
+        let mut next = crate::accel::test_numbers(0x9e37_79b9);
         // Triangles spread over a large box, and a dense clump in one corner
         // that the nesting rule gives a child grid.
         let mut world = World::default();
