@@ -51,6 +51,20 @@ pub(crate) fn test_numbers(mut seed: u32) -> impl FnMut() -> f32 {
     }
 }
 
+/// Each ray's closest hit from `tmin = 0`, as the bits of its `t`: what
+/// the unit tests compare between copies of one structure's walks.
+#[cfg(test)]
+pub(crate) fn test_hit_bits(accel: &dyn Accelerator, world: &World, rays: &[Ray]) -> Vec<Option<u32>> {
+    let mut stats = RayStats::default();
+    rays.iter()
+        .map(|r| {
+            accel
+                .intersect(world, r, 0.0, f32::INFINITY, &mut stats)
+                .map(|h| h.t.to_bits())
+        })
+        .collect()
+}
+
 pub trait Accelerator: Sync {
     /// Closest hit with `tmin < t < tmax`.
     fn intersect(&self, world: &World, ray: &Ray, tmin: f32, tmax: f32, stats: &mut RayStats) -> Option<Hit>;

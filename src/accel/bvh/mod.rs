@@ -1679,15 +1679,7 @@ mod tests {
                 Ray::new(target + o, -o)
             })
             .collect();
-        let hits_of = |bvh: &Bvh| {
-            let mut stats = RayStats::default();
-            rays.iter()
-                .map(|r| {
-                    bvh.intersect(&world, r, 0.0, f32::INFINITY, &mut stats)
-                        .map(|h| h.t.to_bits())
-                })
-                .collect::<Vec<_>>()
-        };
+        let hits_of = |bvh: &Bvh| crate::accel::test_hit_bits(bvh, &world, &rays);
         let reference = hits_of(&Bvh::build(&world));
         assert!(reference.iter().flatten().count() > 50, "the rays hit something");
         for name in &names {

@@ -603,15 +603,7 @@ mod tests {
                 Ray::new(origin, target - origin)
             })
             .collect();
-        let hits_of = |grid: &Grid| {
-            let mut stats = RayStats::default();
-            rays.iter()
-                .map(|r| {
-                    grid.intersect(&world, r, 0.0, f32::INFINITY, &mut stats)
-                        .map(|h| h.t.to_bits())
-                })
-                .collect::<Vec<_>>()
-        };
+        let hits_of = |grid: &Grid| crate::accel::test_hit_bits(grid, &world, &rays);
         let reference = hits_of(&build());
         assert!(reference.iter().flatten().count() > 100, "the rays hit something");
         let names = Grid::kernels();
