@@ -135,7 +135,7 @@ fn parse(words: &[String]) -> Result<BenchArgs> {
             Some("threads") => threads = Some(flags.number("a count", 1usize, 1024)?),
             Some("repeat") => repeat = flags.number("a count", 1usize, 1000)?,
             Some("pairs") => pairs = true,
-            Some("kernel") => kernel = Some(value("a BVH kernel name")?),
+            Some("kernel") => kernel = Some(value("a kernel name")?),
             _ => return Err(Error::Usage(format!("bench: unknown argument `{w}`"))),
         }
     }

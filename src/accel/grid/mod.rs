@@ -319,7 +319,8 @@ impl Grid {
         if !Self::kernels().contains(&kernel) {
             return None;
         }
-        let grid = if kernel == Self::kernels()[0] {
+        // A build runs the first copy; the only other one is the baseline.
+        let grid = if kernel == self.kernel() {
             self
         } else {
             self.baseline_only()
