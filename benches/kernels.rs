@@ -9,8 +9,8 @@
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use glam::Vec3;
-use gridtrace::accel::bvh::{Aligned, BoxTest, Boxes, OctantTest, Ray4, SlabRay, Tri4, intersect_scalar};
 use gridtrace::accel::grid::GridGeometry;
+use gridtrace::accel::simd::{Aligned, BoxTest, Boxes, OctantTest, Ray4, SlabRay, Tri4, intersect_scalar};
 use gridtrace::geometry::{Aabb, Ray, Triangle};
 use std::hint::black_box;
 
@@ -22,8 +22,8 @@ use std::hint::black_box;
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 unsafe fn avx2_box_tests(
-    test: &gridtrace::accel::bvh::Avx2<OctantTest<0>>,
-    boxes: &gridtrace::accel::bvh::Boxes8,
+    test: &gridtrace::accel::simd::Avx2<OctantTest<0>>,
+    boxes: &gridtrace::accel::simd::Boxes8,
     n: u64,
 ) -> u32 {
     let mut acc = 0;
@@ -114,7 +114,7 @@ fn kernels(c: &mut Criterion) {
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
         // SAFETY: AVX2 and FMA detected; the boxes it tests are `boxes8`, aligned.
-        let avx = unsafe { gridtrace::accel::bvh::Avx2::new(octant) };
+        let avx = unsafe { gridtrace::accel::simd::Avx2::new(octant) };
         c.bench_function("ray/8 boxes (AVX2 fused octant)", |b| {
             b.iter_custom(|iters| {
                 let start = std::time::Instant::now();

@@ -8,6 +8,7 @@
 pub mod bvh;
 pub mod grid;
 mod linear;
+pub mod simd;
 
 pub use bvh::Bvh;
 pub use grid::Grid;

@@ -197,7 +197,7 @@ impl Triangle {
     /// quotient. With `ng` stored, that is 33 operations where Möller and
     /// Trumbore's form (which makes its cross products per ray) takes 42,
     /// and it needs no product of edges. The SIMD blocks
-    /// (`accel::bvh::tri4`) compute exactly this, operation for operation,
+    /// (`accel::simd::tri`) compute exactly this, operation for operation,
     /// so every accelerator returns its bits.
     ///
     /// Not watertight: a ray exactly through a shared edge may hit both

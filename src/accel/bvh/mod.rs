@@ -11,18 +11,9 @@
 //! Leaves holding any other shape are tested one primitive at a time
 //! through [`World::intersect_prim`].
 
-mod simd;
-mod tri4;
-
 #[cfg(target_arch = "x86_64")]
-pub use simd::Avx2;
-use simd::with_box_test;
-pub use simd::{
-    Aligned, BoxTest, Boxes, Boxes4, Boxes8, GeneralTest, OctantTest, SlabRay, intersect_octant_scalar,
-    intersect_scalar,
-};
-pub(crate) use tri4::nearest_lane;
-pub use tri4::{Ray4, Tri4, Tri8};
+use crate::accel::simd::Avx2;
+use crate::accel::simd::{BoxTest, Boxes, Ray4, SlabRay, Tri4, Tri8, nearest_lane, origin_slack, widen, with_box_test};
 
 use super::Accelerator;
 use crate::geometry::{Aabb, Ray};
@@ -141,24 +132,6 @@ fn leaf_range(e: u32) -> (usize, usize) {
         ((e & !(LEAF_BIT | GENERIC_BIT)) >> COUNT_BITS) as usize,
         (e & ((1 << COUNT_BITS) - 1)) as usize,
     )
-}
-
-/// Boxes are culled against a distance widened by the rounding of hit
-/// distances, which grows with the origin's coordinates: two coplanar
-/// primitives whose computed t differ by an ulp are both tested, so the
-/// nearest is the one brute force finds. This is the origin's share, per
-/// ray; dividing by the largest direction component instead of the length
-/// (no square root) only makes it larger.
-#[inline(always)]
-pub(crate) fn origin_slack(ray: &Ray) -> f32 {
-    let ray = ray.read_whole();
-    ray.origin.abs().max_element() * (32.0 * f32::EPSILON) / ray.direction.abs().max_element()
-}
-
-/// `t` widened by its own rounding and the ray's [`origin_slack`].
-#[inline(always)]
-pub(crate) fn widen(t: f32, origin_slack: f32) -> f32 {
-    t + t.abs() * (32.0 * f32::EPSILON) + origin_slack
 }
 
 /// Node `index` of a walk, unchecked: every index a walk reads is the root

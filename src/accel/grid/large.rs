@@ -13,7 +13,7 @@
 //! list's.
 
 use super::packed::{CellRay, pack_block};
-use crate::accel::bvh::Tri4;
+use crate::accel::simd::Tri4;
 use crate::geometry::Aabb;
 use crate::stats::RayStats;
 use crate::world::{Hit, PrimRef, Shape, World};

@@ -17,7 +17,7 @@
 //! primitive that could be hit nearer has been tested.
 
 use super::{GridGeometry, insert};
-use crate::accel::bvh::{
+use crate::accel::simd::{
     BoxTest, Boxes4, GeneralTest, OctantTest, Ray4, SlabRay, Tri4, nearest_lane, origin_slack, widen,
 };
 use crate::geometry::{Aabb, Ray};

@@ -6,7 +6,7 @@
 //! holds two blocks side by side, eight lanes a row: the 8-wide BVH's leaf,
 //! one AVX test. The grid's AVX-512 copy tests two of its blocks as one
 //! ([`Tri4::intersect_two_avx`]). The arithmetic is written once
-//! ([`lanes::hit_test`]) for both widths.
+//! (`hit::hit_test`) for both widths.
 //!
 //! Every lane computes exactly what [`Triangle::intersect`] computes, with
 //! the same operations in the same order, and accepts or rejects by the same
@@ -14,6 +14,7 @@
 //! distances, so the BVH finds the very hits that brute force finds. A
 //! property test holds them to it.
 
+use super::nearest_lane;
 use crate::geometry::{Ray, Triangle};
 use crate::world::{PrimRef, Shape, World};
 
@@ -126,18 +127,15 @@ impl Tri4 {
         // SAFETY (caller): SSE baseline; the rows are 16-byte aligned.
         unsafe {
             let rows = |m: &[[f32; 4]; 3]| m.each_ref().map(|row| _mm_load_ps(row.as_ptr()));
-            let (t, mask) = lanes::hit_test::<__m128>(
-                rows(&self.v0),
-                rows(&self.e1),
-                rows(&self.e2),
-                rows(&self.ng),
+            let (t, mask) = hit::hit_test::<__m128>(
+                [rows(&self.v0), rows(&self.e1), rows(&self.e2), rows(&self.ng)],
                 r.o,
                 r.d,
                 tmin,
                 tmax,
             );
             let mut out = [0f32; 4];
-            lanes::Lanes::store(t, &mut out);
+            super::lanes::Lanes::store(t, &mut out);
             (out, mask)
         }
     }
@@ -160,7 +158,7 @@ impl Tri4 {
             let rows = |a: &[[f32; 4]; 3], b: &[[f32; 4]; 3]| {
                 [0, 1, 2].map(|k| _mm256_loadu2_m128(b[k].as_ptr(), a[k].as_ptr()))
             };
-            lanes::hit_test_avx(
+            hit::hit_test_avx(
                 [
                     rows(&a.v0, &b.v0),
                     rows(&a.e1, &b.e1),
@@ -228,7 +226,7 @@ impl Tri8 {
         // SAFETY (caller): AVX; the rows are 32-byte aligned.
         unsafe {
             let rows = |m: &[[f32; 8]; 3]| m.each_ref().map(|row| _mm256_load_ps(row.as_ptr()));
-            lanes::hit_test_avx(
+            hit::hit_test_avx(
                 [rows(&self.v0), rows(&self.e1), rows(&self.e2), rows(&self.ng)],
                 ray,
                 tmin,
@@ -238,166 +236,23 @@ impl Tri8 {
     }
 }
 
-/// The lane of `mask` with the smallest `t`, the lowest lane on a tie.
-#[inline(always)]
-pub fn nearest_lane(t: &[f32], mut mask: u32) -> Option<(usize, f32)> {
-    let mut best: Option<(usize, f32)> = None;
-    while mask != 0 {
-        let lane = mask.trailing_zeros() as usize;
-        mask &= mask - 1;
-        if best.is_none_or(|(_, b)| t[lane] < b) {
-            best = Some((lane, t[lane]));
-        }
-    }
-    best
-}
-
 /// The triangle test written once over SIMD lanes: SSE for one block, AVX
 /// for eight lanes (a record, or two blocks side by side). The same
 /// operations in the same order as [`Triangle::intersect`], lane by lane,
 /// so both widths return its bits.
 #[cfg(target_arch = "x86_64")]
-mod lanes {
+mod hit {
+    use crate::accel::simd::lanes::Lanes;
     use crate::geometry::Ray;
     use std::arch::x86_64::*;
-
-    /// One SIMD width's operations. Every method is an intrinsic; the
-    /// caller must have the width's CPU feature (SSE is the baseline).
-    pub trait Lanes: Copy {
-        unsafe fn splat(v: f32) -> Self;
-        unsafe fn add(self, b: Self) -> Self;
-        unsafe fn sub(self, b: Self) -> Self;
-        unsafe fn mul(self, b: Self) -> Self;
-        unsafe fn div(self, b: Self) -> Self;
-        unsafe fn and(self, b: Self) -> Self;
-        unsafe fn xor(self, b: Self) -> Self;
-        /// `a != b`, true when either is NaN.
-        unsafe fn ne(self, b: Self) -> Self;
-        /// `a <= b`, false when either is NaN.
-        unsafe fn le(self, b: Self) -> Self;
-        /// `a < b`, false when either is NaN.
-        unsafe fn lt(self, b: Self) -> Self;
-        unsafe fn mask(self) -> u32;
-        unsafe fn store(self, out: &mut [f32]);
-    }
-
-    macro_rules! lanes_impl {
-        ($t:ty, $w:expr, $set1:ident, $add:ident, $sub:ident, $mul:ident, $div:ident, $and:ident,
-         $xor:ident, $cmp:ident, $movemask:ident, $storeu:ident) => {
-            impl Lanes for $t {
-                #[inline(always)]
-                unsafe fn splat(v: f32) -> Self {
-                    unsafe { $set1(v) }
-                }
-                #[inline(always)]
-                unsafe fn add(self, b: Self) -> Self {
-                    unsafe { $add(self, b) }
-                }
-                #[inline(always)]
-                unsafe fn sub(self, b: Self) -> Self {
-                    unsafe { $sub(self, b) }
-                }
-                #[inline(always)]
-                unsafe fn mul(self, b: Self) -> Self {
-                    unsafe { $mul(self, b) }
-                }
-                #[inline(always)]
-                unsafe fn div(self, b: Self) -> Self {
-                    unsafe { $div(self, b) }
-                }
-                #[inline(always)]
-                unsafe fn and(self, b: Self) -> Self {
-                    unsafe { $and(self, b) }
-                }
-                #[inline(always)]
-                unsafe fn xor(self, b: Self) -> Self {
-                    unsafe { $xor(self, b) }
-                }
-                #[inline(always)]
-                unsafe fn ne(self, b: Self) -> Self {
-                    unsafe { $cmp::<_CMP_NEQ_UQ>(self, b) }
-                }
-                #[inline(always)]
-                unsafe fn le(self, b: Self) -> Self {
-                    unsafe { $cmp::<_CMP_LE_OQ>(self, b) }
-                }
-                #[inline(always)]
-                unsafe fn lt(self, b: Self) -> Self {
-                    unsafe { $cmp::<_CMP_LT_OQ>(self, b) }
-                }
-                #[inline(always)]
-                unsafe fn mask(self) -> u32 {
-                    unsafe { $movemask(self) as u32 }
-                }
-                #[inline(always)]
-                unsafe fn store(self, out: &mut [f32]) {
-                    assert!(out.len() >= $w);
-                    unsafe { $storeu(out.as_mut_ptr(), self) }
-                }
-            }
-        };
-    }
-
-    /// SSE's compares by predicate, as AVX's `_mm256_cmp_ps` takes them
-    /// (with AVX, `_mm_cmp_ps`; without, the SSE instruction of the same
-    /// predicate).
-    #[inline(always)]
-    unsafe fn sse_cmp<const P: i32>(a: __m128, b: __m128) -> __m128 {
-        unsafe {
-            match P {
-                _CMP_NEQ_UQ => _mm_cmpneq_ps(a, b),
-                _CMP_LE_OQ => _mm_cmple_ps(a, b),
-                _CMP_LT_OQ => _mm_cmplt_ps(a, b),
-                _ => unreachable!("predicate not used by the triangle test"),
-            }
-        }
-    }
-
-    lanes_impl!(
-        __m128,
-        4,
-        _mm_set1_ps,
-        _mm_add_ps,
-        _mm_sub_ps,
-        _mm_mul_ps,
-        _mm_div_ps,
-        _mm_and_ps,
-        _mm_xor_ps,
-        sse_cmp,
-        _mm_movemask_ps,
-        _mm_storeu_ps
-    );
-    lanes_impl!(
-        __m256,
-        8,
-        _mm256_set1_ps,
-        _mm256_add_ps,
-        _mm256_sub_ps,
-        _mm256_mul_ps,
-        _mm256_div_ps,
-        _mm256_and_ps,
-        _mm256_xor_ps,
-        _mm256_cmp_ps,
-        _mm256_movemask_ps,
-        _mm256_storeu_ps
-    );
 
     /// Per lane the hit distance, and the mask of lanes hit with `tmin < t
     /// < tmax`; rows are per axis (x, y, z).
     #[inline(always)]
-    #[allow(clippy::too_many_arguments)]
-    pub unsafe fn hit_test<L: Lanes>(
-        v0: [L; 3],
-        e1: [L; 3],
-        e2: [L; 3],
-        ng: [L; 3],
-        o: [L; 3],
-        d: [L; 3],
-        tmin: f32,
-        tmax: f32,
-    ) -> (L, u32) {
+    pub unsafe fn hit_test<L: Lanes>(rows: [[L; 3]; 4], o: [L; 3], d: [L; 3], tmin: f32, tmax: f32) -> (L, u32) {
         // SAFETY (caller): the width's CPU feature.
         unsafe {
+            let [v0, e1, e2, ng] = rows;
             let [dx, dy, dz] = d;
             let cx = v0[0].sub(o[0]);
             let cy = v0[1].sub(o[1]);
@@ -438,8 +293,7 @@ mod lanes {
         // SAFETY (caller): AVX.
         unsafe {
             let splat = |v: &glam::Vec3A| [&v.x, &v.y, &v.z].map(|c| _mm256_broadcast_ss(c));
-            let [v0, e1, e2, ng] = rows;
-            let (t, mask) = hit_test::<__m256>(v0, e1, e2, ng, splat(&ray.origin), splat(&ray.direction), tmin, tmax);
+            let (t, mask) = hit_test::<__m256>(rows, splat(&ray.origin), splat(&ray.direction), tmin, tmax);
             let mut out = [0f32; 8];
             Lanes::store(t, &mut out);
             (out, mask)

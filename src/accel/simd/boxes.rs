@@ -28,7 +28,7 @@
 //!   case left is an exit distance so small that it rounds to `-0` (a box
 //!   ending behind the origin by less than half the smallest subnormal),
 //!   which the integer compare rejects (the box is behind the ray), and
-//!   the SSE2 path may accept (see `sse::octant`);
+//!   the SSE2 path may accept (see `kernels::combine`);
 //! - the *general* test, for every other ray (a zero direction component,
 //!   or `tmin < 0` as orthographic eye rays have): a parallel axis is tested
 //!   as "is the origin inside the slab, faces included", never through
@@ -41,7 +41,7 @@
 //! with the same operations in the same order (the general form's `min(a,
 //! b) = if a < b { a } else { b }`, as `minps` computes it; the octant
 //! form's integer `max` and `min`, for which the SSE2 path's float ones
-//! give the same results but in the one case above, see `sse::octant`), so
+//! give the same results but in the one case above, see `kernels::combine`), so
 //! all return bit-identical results;
 //! the octant form accepts every box the general form accepts. A property
 //! test holds them to both.
@@ -59,6 +59,9 @@
 //! Unused lanes hold the inverted box (+inf minima, -inf maxima), which
 //! every form rejects: the octant form gets an entry of +inf and an exit of
 //! -inf; the general form checks that the box is not inverted.
+
+#[cfg(target_arch = "x86_64")]
+use std::arch::x86_64::{__m128, __m256};
 
 use glam::{Vec3, Vec3A};
 
@@ -424,254 +427,166 @@ fn widen_far(t: f32) -> f32 {
     t + t.abs() * FAR_SLACK
 }
 
+/// The box tests written once over [`Lanes`], for four boxes (SSE) and
+/// eight (AVX2).
 #[cfg(target_arch = "x86_64")]
-mod sse {
-    use super::{Boxes, FAR_SLACK, OctantRay, face_row};
+mod kernels {
+    use super::{Boxes, FAR_SLACK, OctantRay, SlabRay, face_row};
+    use crate::accel::simd::lanes::Lanes;
     use std::arch::x86_64::*;
 
+    /// The rows of an 8-wide set on the 32-byte boundary the aligned loads
+    /// need (`Avx2::new`'s promise), checked in debug builds.
     #[inline(always)]
-    unsafe fn finish(near: __m128, far: __m128, inside: __m128) -> ([f32; 4], u32) {
-        // SAFETY (caller): SSE baseline.
-        unsafe {
-            let abs_far = _mm_andnot_ps(_mm_set1_ps(-0.0), far);
-            let far = _mm_add_ps(far, _mm_mul_ps(abs_far, _mm_set1_ps(FAR_SLACK)));
-            let hit = _mm_and_ps(_mm_cmple_ps(near, far), inside);
-            let mask = _mm_movemask_ps(hit) as u32;
-            let mut out = [0f32; 4];
-            _mm_storeu_ps(out.as_mut_ptr(), near);
-            (out, mask)
-        }
-    }
-
-    /// # Safety
-    /// SSE2 (the x86-64 baseline). Meaningful only for an oblique ray of
-    /// octant `S` (see [`super::SlabRay::takes_octant_test`]); `tmin`
-    /// already clamped, `tmax` already widened.
-    #[inline(always)]
-    pub unsafe fn octant<const S: u8>(b: &Boxes<4>, r: &OctantRay, tmin: f32, tmax: f32) -> ([f32; 4], u32) {
-        // SAFETY (caller): SSE2; `Boxes` rows are 16-byte aligned.
-        unsafe {
-            let ld = |row: usize| _mm_load_ps(b.planes[row].as_ptr());
-            let t = |a: usize, far: bool| {
-                let scale = _mm_set1_ps(if far { r.far_scale[a] } else { r.scale[a] });
-                let (plane, o) = (ld(face_row(S, a, far)), _mm_set1_ps(r.origin[a]));
-                if S & (1 << a) != 0 {
-                    _mm_mul_ps(_mm_sub_ps(o, plane), scale)
-                } else {
-                    _mm_mul_ps(_mm_sub_ps(plane, o), scale)
-                }
-            };
-            // SSE2 has no 32-bit integer max or min (a compare and a select
-            // would take four operations each), but the float ones give the
-            // same verdict and entry. The entry tree ends in `tmin >= +0`,
-            // so its result is that or a larger operand, as the integer
-            // tree's is (`-0` loses in both). The exit trees differ only
-            // where an operand is negative or `-0`, and then both results
-            // are, and the integer compare rejects them; except that
-            // `minps` may return `+0` for a pair `-0`, `+0`: an exit that
-            // underflowed to `-0` (the module's one case left) beside an
-            // exit of exactly `+0`, where this path accepts the box.
-            let near = _mm_max_ps(
-                _mm_max_ps(t(0, false), t(1, false)),
-                _mm_max_ps(t(2, false), _mm_set1_ps(tmin)),
-            );
-            let far = _mm_min_ps(
-                _mm_min_ps(t(0, true), t(1, true)),
-                _mm_min_ps(t(2, true), _mm_set1_ps(tmax)),
-            );
-            let beyond = _mm_cmpgt_epi32(_mm_castps_si128(near), _mm_castps_si128(far));
-            let mask = !_mm_movemask_ps(_mm_castsi128_ps(beyond)) as u32 & 0xf;
-            let mut out = [0f32; 4];
-            _mm_storeu_ps(out.as_mut_ptr(), near);
-            (out, mask)
-        }
-    }
-
-    /// # Safety
-    /// SSE (the x86-64 baseline).
-    #[inline(always)]
-    pub unsafe fn general(
-        b: &Boxes<4>,
-        o: &[f32; 3],
-        inv: &[f32; 3],
-        parallel: &[bool; 3],
-        tmin: f32,
-        tmax: f32,
-    ) -> ([f32; 4], u32) {
-        // SAFETY (caller): SSE; `Boxes` rows are 16-byte aligned.
-        unsafe {
-            let mut near = _mm_set1_ps(tmin);
-            let mut far = _mm_set1_ps(tmax);
-            let mut inside = _mm_cmple_ps(_mm_load_ps(b.planes[0].as_ptr()), _mm_load_ps(b.planes[3].as_ptr()));
-            for a in 0..3 {
-                let lo = _mm_load_ps(b.planes[a].as_ptr());
-                let hi = _mm_load_ps(b.planes[3 + a].as_ptr());
-                let oa = _mm_set1_ps(o[a]);
-                if parallel[a] {
-                    inside = _mm_and_ps(inside, _mm_and_ps(_mm_cmple_ps(lo, oa), _mm_cmple_ps(oa, hi)));
-                    continue;
-                }
-                let ia = _mm_set1_ps(inv[a]);
-                let t0 = _mm_mul_ps(_mm_sub_ps(lo, oa), ia);
-                let t1 = _mm_mul_ps(_mm_sub_ps(hi, oa), ia);
-                // minps/maxps return the second operand when the first is
-                // not smaller/larger: the same as min_ps/max_ps.
-                near = _mm_max_ps(near, _mm_min_ps(t0, t1));
-                far = _mm_min_ps(far, _mm_max_ps(t0, t1));
-            }
-            finish(near, far, inside)
-        }
-    }
-}
-
-#[cfg(target_arch = "x86_64")]
-mod avx {
-    use super::{Boxes, FAR_SLACK, OctantRay, face_row};
-
-    /// The 8-wide rows on the 32-byte boundary the aligned loads need
-    /// (`Avx2::new`'s promise), checked in debug builds.
-    #[inline(always)]
-    fn debug_assert_aligned(b: &Boxes<8>) {
+    fn debug_assert_aligned<const W: usize, L: Lanes>(b: &Boxes<W>) {
+        debug_assert_eq!(W, L::WIDTH);
         debug_assert!(
-            (b as *const Boxes<8>).addr().is_multiple_of(32),
-            "8-wide boxes off a 32-byte boundary"
+            (b as *const Boxes<W>).addr().is_multiple_of(4 * W),
+            "{W}-wide boxes off a {}-byte boundary",
+            4 * W
         );
     }
-    use std::arch::x86_64::*;
 
+    /// The entries, and the mask of lanes whose (widened) exit is not
+    /// before their entry and which `inside` keeps.
     #[inline(always)]
-    unsafe fn finish(near: __m256, far: __m256, inside: __m256) -> ([f32; 8], u32) {
-        // SAFETY (caller): AVX.
+    unsafe fn finish<const W: usize, L: Lanes>(near: L, far: L, inside: L) -> ([f32; W], u32) {
+        // SAFETY (caller): the width's features.
         unsafe {
-            let abs_far = _mm256_andnot_ps(_mm256_set1_ps(-0.0), far);
-            let far = _mm256_add_ps(far, _mm256_mul_ps(abs_far, _mm256_set1_ps(FAR_SLACK)));
-            let hit = _mm256_and_ps(_mm256_cmp_ps::<_CMP_LE_OQ>(near, far), inside);
-            let mask = _mm256_movemask_ps(hit) as u32;
-            let mut out = [0f32; 8];
-            _mm256_storeu_ps(out.as_mut_ptr(), near);
-            (out, mask)
+            let abs_far = L::splat(-0.0).and_not(far);
+            let far = far.add(abs_far.mul(L::splat(FAR_SLACK)));
+            let hit = near.le(far).and(inside);
+            let mut out = [0f32; W];
+            near.store(&mut out);
+            (out, hit.mask())
+        }
+    }
+
+    /// The general form: any ray, any interval.
+    ///
+    /// # Safety
+    /// The width's CPU features; `b` aligned to the width (a node's boxes
+    /// are, and [`super::Aligned`] ones).
+    #[inline(always)]
+    pub unsafe fn general<const W: usize, L: Lanes>(
+        b: &Boxes<W>,
+        r: &SlabRay,
+        tmin: f32,
+        tmax: f32,
+    ) -> ([f32; W], u32) {
+        debug_assert_aligned::<W, L>(b);
+        // SAFETY (caller): as above.
+        unsafe {
+            let row = |k: usize| L::load(b.planes[k].as_ptr());
+            let mut near = L::splat(tmin);
+            let mut far = L::splat(tmax);
+            let mut inside = row(0).le(row(3));
+            for a in 0..3 {
+                let (lo, hi) = (row(a), row(3 + a));
+                let oa = L::splat(r.origin[a]);
+                if r.parallel[a] {
+                    inside = inside.and(lo.le(oa).and(oa.le(hi)));
+                    continue;
+                }
+                let ia = L::splat(r.inv_dir[a]);
+                let t0 = lo.sub(oa).mul(ia);
+                let t1 = hi.sub(oa).mul(ia);
+                // `min` and `max` return the second operand when the first
+                // is not smaller or larger: the scalar reference's min_ps
+                // and max_ps.
+                near = near.max(t0.min(t1));
+                far = far.min(t0.max(t1));
+            }
+            finish::<W, L>(near, far, inside)
         }
     }
 
     /// The octant forms' combination of face distances `t(axis, far)`:
-    /// entry and exit as two-level trees of integer max and min, and the
-    /// compare.
+    /// entry and exit as two-level trees of [`Lanes::max_bits`] and
+    /// [`Lanes::min_bits`], and the compare as integers.
+    ///
+    /// With four lanes (SSE2, no integer max or min) the trees take the
+    /// float max and min, which give the same verdict and entry. The entry
+    /// tree ends in `tmin >= +0`, so its result is that or a larger
+    /// operand, as the integer tree's is (`-0` loses in both). The exit
+    /// trees differ only where an operand is negative or `-0`, and then
+    /// both results are, and the integer compare rejects them; except that
+    /// `minps` may return `+0` for a pair `-0`, `+0`: an exit that
+    /// underflowed to `-0` (the module's one case left) beside an exit of
+    /// exactly `+0`, where the 4-wide path accepts the box.
+    #[inline(always)]
+    unsafe fn combine<const W: usize, L: Lanes>(t: impl Fn(usize, bool) -> L, tmin: f32, tmax: f32) -> ([f32; W], u32) {
+        // SAFETY (caller): the width's features.
+        unsafe {
+            let near = t(0, false)
+                .max_bits(t(1, false))
+                .max_bits(t(2, false).max_bits(L::splat(tmin)));
+            let far = t(0, true)
+                .min_bits(t(1, true))
+                .min_bits(t(2, true).min_bits(L::splat(tmax)));
+            let beyond = near.gt_bits(far);
+            let mut out = [0f32; W];
+            near.store(&mut out);
+            (out, !beyond.mask() & ((1 << W) - 1))
+        }
+    }
+
+    /// The two-step octant form: a subtract and a multiply per face, bit
+    /// for bit the scalar reference (`octant_scalar`).
     ///
     /// # Safety
-    /// The CPU must have AVX2.
+    /// As [`general`]. Meaningful only for an oblique ray of octant `S`
+    /// (see [`SlabRay::takes_octant_test`]); `tmin` already clamped, `tmax`
+    /// already widened.
     #[inline(always)]
-    unsafe fn combine(t: impl Fn(usize, bool) -> __m256, tmin: f32, tmax: f32) -> ([f32; 8], u32) {
-        // SAFETY (caller): AVX2.
+    pub unsafe fn octant<const W: usize, L: Lanes, const S: u8>(
+        b: &Boxes<W>,
+        r: &OctantRay,
+        tmin: f32,
+        tmax: f32,
+    ) -> ([f32; W], u32) {
+        debug_assert_aligned::<W, L>(b);
+        // SAFETY (caller): as above.
         unsafe {
-            let bits = |a: __m256| _mm256_castps_si256(a);
-            let max = |a: __m256, b: __m256| _mm256_castsi256_ps(_mm256_max_epi32(bits(a), bits(b)));
-            let min = |a: __m256, b: __m256| _mm256_castsi256_ps(_mm256_min_epi32(bits(a), bits(b)));
-            let near = max(max(t(0, false), t(1, false)), max(t(2, false), _mm256_set1_ps(tmin)));
-            let far = min(min(t(0, true), t(1, true)), min(t(2, true), _mm256_set1_ps(tmax)));
-            let beyond = _mm256_castsi256_ps(_mm256_cmpgt_epi32(bits(near), bits(far)));
-            let mask = !_mm256_movemask_ps(beyond) as u32 & 0xff;
-            let mut out = [0f32; 8];
-            _mm256_storeu_ps(out.as_mut_ptr(), near);
-            (out, mask)
+            let t = |a: usize, far: bool| {
+                let scale = L::splat(if far { r.far_scale[a] } else { r.scale[a] });
+                let (plane, o) = (L::load(b.planes[face_row(S, a, far)].as_ptr()), L::splat(r.origin[a]));
+                if S & (1 << a) != 0 {
+                    o.sub(plane).mul(scale)
+                } else {
+                    plane.sub(o).mul(scale)
+                }
+            };
+            combine::<W, L>(t, tmin, tmax)
         }
     }
 
     /// The fused octant form (see [`OctantRay::near_offset`]): one FMA per
-    /// face, four cycles off each node test's dependent chain against a
-    /// subtract and a multiply (bounce rays 2 to 4% faster).
+    /// face instead of a subtract and a multiply, which shortens each node
+    /// test's dependent chain.
     ///
     /// # Safety
-    /// The CPU must have AVX2 and FMA. Meaningful only for an oblique ray
-    /// of octant `S` (see [`super::SlabRay::takes_octant_test`]); `tmin`
-    /// already clamped, `tmax` already widened.
+    /// AVX2 and FMA; otherwise as [`octant`].
     #[inline(always)]
-    pub unsafe fn octant<const S: u8>(b: &Boxes<8>, r: &OctantRay, tmin: f32, tmax: f32) -> ([f32; 8], u32) {
-        // SAFETY (caller): AVX2 and FMA; the rows 32-byte aligned (`Avx2::new`'s promise).
-        debug_assert_aligned(b);
+    pub unsafe fn octant_fused<const S: u8>(b: &Boxes<8>, r: &OctantRay, tmin: f32, tmax: f32) -> ([f32; 8], u32) {
+        debug_assert_aligned::<8, __m256>(b);
+        // SAFETY (caller): AVX2 and FMA; the rows 32-byte aligned.
         unsafe {
-            let ld = |row: usize| _mm256_load_ps(b.planes[row].as_ptr());
             let t = |a: usize, far: bool| {
                 let (scale, offset) = if far {
                     (r.fused_far_scale[a], r.far_offset[a])
                 } else {
                     (r.scale[a], r.near_offset[a])
                 };
-                let (plane, scale, offset) = (ld(face_row(S, a, far)), _mm256_set1_ps(scale), _mm256_set1_ps(offset));
+                let plane = _mm256_load_ps(b.planes[face_row(S, a, far)].as_ptr());
+                let (scale, offset) = (_mm256_set1_ps(scale), _mm256_set1_ps(offset));
                 if S & (1 << a) != 0 {
                     _mm256_fnmadd_ps(plane, scale, offset)
                 } else {
                     _mm256_fmsub_ps(plane, scale, offset)
                 }
             };
-            combine(t, tmin, tmax)
-        }
-    }
-
-    /// The two-step octant form (a subtract and a multiply per face), bit
-    /// for bit the SSE and scalar one: what the paired walk runs, whose two
-    /// rays' constants would not fit the registers with the fused form's
-    /// (eye rays in pairs 8 to 18% slower).
-    ///
-    /// # Safety
-    /// The CPU must have AVX2. Meaningful only for an oblique ray of octant
-    /// `S` (see [`super::SlabRay::takes_octant_test`]); `tmin` already
-    /// clamped, `tmax` already widened.
-    #[inline(always)]
-    pub unsafe fn octant_two_step<const S: u8>(b: &Boxes<8>, r: &OctantRay, tmin: f32, tmax: f32) -> ([f32; 8], u32) {
-        // SAFETY (caller): AVX2; the rows 32-byte aligned (`Avx2::new`'s promise).
-        debug_assert_aligned(b);
-        unsafe {
-            let ld = |row: usize| _mm256_load_ps(b.planes[row].as_ptr());
-            let t = |a: usize, far: bool| {
-                let scale = _mm256_set1_ps(if far { r.far_scale[a] } else { r.scale[a] });
-                let (plane, o) = (ld(face_row(S, a, far)), _mm256_set1_ps(r.origin[a]));
-                if S & (1 << a) != 0 {
-                    _mm256_mul_ps(_mm256_sub_ps(o, plane), scale)
-                } else {
-                    _mm256_mul_ps(_mm256_sub_ps(plane, o), scale)
-                }
-            };
-            combine(t, tmin, tmax)
-        }
-    }
-
-    /// # Safety
-    /// The CPU must have AVX.
-    #[inline(always)]
-    pub unsafe fn general(
-        b: &Boxes<8>,
-        o: &[f32; 3],
-        inv: &[f32; 3],
-        parallel: &[bool; 3],
-        tmin: f32,
-        tmax: f32,
-    ) -> ([f32; 8], u32) {
-        // SAFETY (caller): AVX; the rows 32-byte aligned (`Avx2::new`'s promise).
-        debug_assert_aligned(b);
-        unsafe {
-            let mut near = _mm256_set1_ps(tmin);
-            let mut far = _mm256_set1_ps(tmax);
-            let mut inside = _mm256_cmp_ps::<_CMP_LE_OQ>(
-                _mm256_load_ps(b.planes[0].as_ptr()),
-                _mm256_load_ps(b.planes[3].as_ptr()),
-            );
-            for a in 0..3 {
-                let lo = _mm256_load_ps(b.planes[a].as_ptr());
-                let hi = _mm256_load_ps(b.planes[3 + a].as_ptr());
-                let oa = _mm256_set1_ps(o[a]);
-                if parallel[a] {
-                    let le_lo = _mm256_cmp_ps::<_CMP_LE_OQ>(lo, oa);
-                    let le_hi = _mm256_cmp_ps::<_CMP_LE_OQ>(oa, hi);
-                    inside = _mm256_and_ps(inside, _mm256_and_ps(le_lo, le_hi));
-                    continue;
-                }
-                let ia = _mm256_set1_ps(inv[a]);
-                let t0 = _mm256_mul_ps(_mm256_sub_ps(lo, oa), ia);
-                let t1 = _mm256_mul_ps(_mm256_sub_ps(hi, oa), ia);
-                near = _mm256_max_ps(near, _mm256_min_ps(t0, t1));
-                far = _mm256_min_ps(far, _mm256_max_ps(t0, t1));
-            }
-            finish(near, far, inside)
+            combine::<8, __m256>(t, tmin, tmax)
         }
     }
 }
@@ -712,8 +627,8 @@ impl<const SIGNS: u8> BoxTest<4> for OctantTest<SIGNS> {
     fn test(&self, b: &Boxes<4>, tmin: f32, tmax: f32) -> ([f32; 4], u32) {
         #[cfg(target_arch = "x86_64")]
         {
-            // SAFETY: SSE2 baseline.
-            unsafe { sse::octant::<SIGNS>(b, &self.ray, octant_tmin(tmin), widen_far(tmax)) }
+            // SAFETY: SSE2 baseline; `Boxes` rows are 16-byte aligned.
+            unsafe { kernels::octant::<4, __m128, SIGNS>(b, &self.ray, octant_tmin(tmin), widen_far(tmax)) }
         }
         #[cfg(not(target_arch = "x86_64"))]
         {
@@ -745,9 +660,8 @@ impl BoxTest<4> for GeneralTest {
     fn test(&self, b: &Boxes<4>, tmin: f32, tmax: f32) -> ([f32; 4], u32) {
         #[cfg(target_arch = "x86_64")]
         {
-            let r = &self.ray;
-            // SAFETY: SSE baseline.
-            unsafe { sse::general(b, &r.origin, &r.inv_dir, &r.parallel, tmin, tmax) }
+            // SAFETY: SSE baseline; `Boxes` rows are 16-byte aligned.
+            unsafe { kernels::general::<4, __m128>(b, &self.ray, tmin, tmax) }
         }
         #[cfg(not(target_arch = "x86_64"))]
         {
@@ -764,7 +678,7 @@ impl BoxTest<4> for GeneralTest {
 /// A box test known to run on a CPU with AVX2 and FMA, which makes it an
 /// 8-wide test: only an `unsafe` promise can build one. `FUSED`: the
 /// octant form's fused multiply-adds (the single-ray walks), or its two
-/// steps per face (the paired walk, see `avx::octant_two_step`).
+/// steps per face (the paired walk, see `kernels::octant`).
 #[cfg(target_arch = "x86_64")]
 #[derive(Clone, Copy, Debug)]
 pub struct Avx2<T, const FUSED: bool = true>(T);
@@ -789,9 +703,9 @@ impl<const SIGNS: u8, const FUSED: bool> BoxTest<8> for Avx2<OctantTest<SIGNS>, 
         // SAFETY: `Avx2::new`'s promise.
         unsafe {
             if FUSED {
-                avx::octant::<SIGNS>(b, &self.0.ray, tmin, tmax)
+                kernels::octant_fused::<SIGNS>(b, &self.0.ray, tmin, tmax)
             } else {
-                avx::octant_two_step::<SIGNS>(b, &self.0.ray, tmin, tmax)
+                kernels::octant::<8, __m256, SIGNS>(b, &self.0.ray, tmin, tmax)
             }
         }
     }
@@ -806,9 +720,8 @@ impl<const SIGNS: u8, const FUSED: bool> BoxTest<8> for Avx2<OctantTest<SIGNS>, 
 impl<const FUSED: bool> BoxTest<8> for Avx2<GeneralTest, FUSED> {
     #[inline(always)]
     fn test(&self, b: &Boxes<8>, tmin: f32, tmax: f32) -> ([f32; 8], u32) {
-        let r = &self.0.ray;
         // SAFETY: `Avx2::new`'s promise.
-        unsafe { avx::general(b, &r.origin, &r.inv_dir, &r.parallel, tmin, tmax) }
+        unsafe { kernels::general::<8, __m256>(b, &self.0.ray, tmin, tmax) }
     }
 
     #[inline(always)]
@@ -823,7 +736,7 @@ impl<const FUSED: bool> BoxTest<8> for Avx2<GeneralTest, FUSED> {
 /// binding compiles its own copy of `$body`.
 macro_rules! with_box_test {
     ($slab:expr, $tmin:expr, |$t:ident| $body:expr) => {{
-        use $crate::accel::bvh::{GeneralTest, OctantTest};
+        use $crate::accel::simd::{GeneralTest, OctantTest};
         let slab = $slab;
         if slab.takes_octant_test($tmin) {
             match slab.octant() {
