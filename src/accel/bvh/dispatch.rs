@@ -1,0 +1,251 @@
+//! The walks' entry points by node width and CPU: the 8-wide walks
+//! compiled once for AVX2 and once for AVX-512, the 4-wide ones for the
+//! baseline, and the [`Accelerator`] methods that pick one.
+
+#[cfg(target_arch = "x86_64")]
+use super::Wide;
+use super::layout::Node;
+use super::walk::walkable_together;
+use super::{Bvh, Nodes};
+use crate::accel::Accelerator;
+#[cfg(target_arch = "x86_64")]
+use crate::accel::simd::Avx2;
+use crate::accel::simd::{BoxTest, SlabRay, with_box_test};
+use crate::geometry::Ray;
+use crate::stats::RayStats;
+use crate::world::{Hit, World};
+
+/// The 8-wide traversals' entry points, compiled for a set of CPU
+/// features: `$intersect`, `$pair` and `$occluded` behind
+/// `#[target_feature(enable = $features)]`. The triangle blocks run the
+/// same SSE operations as the baseline in VEX or EVEX encoding: the same
+/// arithmetic in the same order (Rust never fuses a multiply and an add on
+/// its own), so every copy returns the same bits.
+#[cfg(target_arch = "x86_64")]
+macro_rules! wide_traversals {
+    ($intersect:ident, $pair:ident, $occluded:ident, $features:tt) => {
+        impl Bvh {
+            /// One ray's closest hit. `FUSED`: the fused octant test (any
+            /// ray but an eye ray), or the two-step one the paired walk
+            /// runs, so that an eye ray walked alone meets the boxes it
+            /// meets beside another (the two round differently, and where
+            /// a box face lies within that rounding of the interval's end
+            /// they disagree on the box).
+            ///
+            /// # Safety
+            /// The CPU must support the features this copy is compiled for.
+            #[target_feature(enable = $features)]
+            #[inline(never)]
+            unsafe fn $intersect<const FUSED: bool>(
+                &self,
+                nodes: &[Node<8>],
+                world: &World,
+                ray: &Ray,
+                tmin: f32,
+                tmax: f32,
+                stats: &mut RayStats,
+            ) -> Option<Hit> {
+                with_box_test!(SlabRay::of(ray), tmin, |t| {
+                    // SAFETY: the caller's promise (which includes AVX2 and
+                    // FMA); the walk tests only nodes' boxes, 32-byte aligned.
+                    let t = unsafe { Avx2::<_, FUSED>::new(t) };
+                    self.closest(nodes, world, ray, t, tmin, tmax, stats)
+                })
+            }
+
+            /// # Safety
+            /// The CPU must support the features this copy is compiled for.
+            #[target_feature(enable = $features)]
+            unsafe fn $pair(
+                &self,
+                nodes: &[Node<8>],
+                world: &World,
+                rays: [&Ray; 2],
+                tmin: [f32; 2],
+                tmax: [f32; 2],
+                stats: &mut RayStats,
+            ) -> [Option<Hit>; 2] {
+                let Some([sa, sb]) = walkable_together(rays, tmin) else {
+                    // SAFETY: the caller's promise.
+                    return unsafe {
+                        [
+                            self.$intersect::<false>(nodes, world, rays[0], tmin[0], tmax[0], stats),
+                            self.$intersect::<false>(nodes, world, rays[1], tmin[1], tmax[1], stats),
+                        ]
+                    };
+                };
+                with_box_test!(sa, tmin[0], |t| {
+                    // SAFETY: the caller's promise (which includes AVX2 and
+                    // FMA); nodes' boxes only, as above. The two-step form:
+                    // two rays' fused constants spill.
+                    let t = unsafe { Avx2::<_, false>::new(t) };
+                    let u = t.same_form(&sb);
+                    self.closest_pair(nodes, world, rays, [t, u], tmin, tmax, stats)
+                })
+            }
+
+            /// # Safety
+            /// The CPU must support the features this copy is compiled for.
+            #[target_feature(enable = $features)]
+            unsafe fn $occluded(
+                &self,
+                nodes: &[Node<8>],
+                world: &World,
+                ray: &Ray,
+                tmin: f32,
+                tmax: f32,
+                stats: &mut RayStats,
+            ) -> bool {
+                with_box_test!(SlabRay::of(ray), tmin, |t| {
+                    // SAFETY: the caller's promise (which includes AVX2 and
+                    // FMA); nodes' boxes only, 32-byte aligned.
+                    let t = unsafe { Avx2::<_, true>::new(t) };
+                    self.any(nodes, world, ray, t, tmin, tmax, stats)
+                })
+            }
+        }
+    };
+}
+
+#[cfg(target_arch = "x86_64")]
+// With BMI1, BMI2 and LZCNT too, LLVM takes a child out of the hit mask
+// with `blsr` and shifts with `shlx`: on the AMD EPYC (Zen 3, which runs
+// this copy) 1.6% fewer instructions per terrain bounce ray (1094 -> 1076
+// in the walk, callgrind) and 2.2% per primary ray (860 -> 841);
+// interleaved best of three, one thread, both orders: primary rays 1.3 to
+// 2.5% faster, terrain bounce 4.5 and 5.4%, sphere bounce +5.6 and -2.1%,
+// bunny bounce -1.2 and +0.6%. The same hits. The AVX-512 copy below
+// keeps its own set: this was measured only where this copy runs.
+wide_traversals!(
+    intersect_avx2,
+    intersect_pair_avx2,
+    occluded_avx2,
+    "avx2,fma,bmi1,bmi2,lzcnt,popcnt"
+);
+// The same code with AVX-512's 32 vector registers (the 256-bit operations
+// in EVEX encoding): the ray's twelve box-test constants stay in registers
+// instead of being reloaded from the stack, and the compare goes straight
+// to a mask register. Interleaved best of three, one thread: bounce rays
+// 3.5 to 9% faster, primary rays 5.5 to 12% (same hits).
+#[cfg(target_arch = "x86_64")]
+wide_traversals!(
+    intersect_avx512,
+    intersect_pair_avx512,
+    occluded_avx512,
+    "avx2,fma,avx512f,avx512vl"
+);
+
+/// The 4-wide walks, each its own function: inlined into the trait's
+/// dispatch, their frame (the stack, 8 KiB) and its probes were set up on
+/// every call, 8-wide or not.
+impl Bvh {
+    #[inline(never)]
+    fn intersect_four(
+        &self,
+        nodes: &[Node<4>],
+        world: &World,
+        ray: &Ray,
+        tmin: f32,
+        tmax: f32,
+        stats: &mut RayStats,
+    ) -> Option<Hit> {
+        with_box_test!(SlabRay::of(ray), tmin, |t| self
+            .closest(nodes, world, ray, t, tmin, tmax, stats))
+    }
+
+    #[inline(never)]
+    fn occluded_four(
+        &self,
+        nodes: &[Node<4>],
+        world: &World,
+        ray: &Ray,
+        tmin: f32,
+        tmax: f32,
+        stats: &mut RayStats,
+    ) -> bool {
+        with_box_test!(SlabRay::of(ray), tmin, |t| self
+            .any(nodes, world, ray, t, tmin, tmax, stats))
+    }
+}
+
+impl Bvh {
+    /// One ray's closest hit through the walk its nodes and the CPU call
+    /// for; `FUSED` picks the 8-wide octant test's form (see the
+    /// `wide_traversals!` entry point). The 4-wide walks have one form.
+    #[inline(always)]
+    fn closest_hit<const FUSED: bool>(
+        &self,
+        world: &World,
+        ray: &Ray,
+        tmin: f32,
+        tmax: f32,
+        stats: &mut RayStats,
+    ) -> Option<Hit> {
+        match &self.nodes {
+            Nodes::Four(nodes) => self.intersect_four(nodes, world, ray, tmin, tmax, stats),
+            // SAFETY: 8-wide nodes are only built where the CPU has AVX2, FMA and
+            // the bit-manipulation sets (`cpu_has_avx2_wide`),
+            // and marked Avx512 only where it also has AVX-512 F and VL.
+            #[cfg(target_arch = "x86_64")]
+            Nodes::Eight(nodes, Wide::Avx2) => unsafe {
+                self.intersect_avx2::<FUSED>(nodes, world, ray, tmin, tmax, stats)
+            },
+            #[cfg(target_arch = "x86_64")]
+            Nodes::Eight(nodes, Wide::Avx512) => unsafe {
+                self.intersect_avx512::<FUSED>(nodes, world, ray, tmin, tmax, stats)
+            },
+        }
+    }
+}
+
+impl Accelerator for Bvh {
+    fn intersect(&self, world: &World, ray: &Ray, tmin: f32, tmax: f32, stats: &mut RayStats) -> Option<Hit> {
+        self.closest_hit::<true>(world, ray, tmin, tmax, stats)
+    }
+
+    fn intersect_eye(&self, world: &World, ray: &Ray, tmin: f32, tmax: f32, stats: &mut RayStats) -> Option<Hit> {
+        self.closest_hit::<false>(world, ray, tmin, tmax, stats)
+    }
+
+    fn intersect_pair(
+        &self,
+        world: &World,
+        rays: [&Ray; 2],
+        tmin: [f32; 2],
+        tmax: [f32; 2],
+        stats: &mut RayStats,
+    ) -> [Option<Hit>; 2] {
+        match &self.nodes {
+            Nodes::Four(nodes) => match walkable_together(rays, tmin) {
+                Some([sa, sb]) => with_box_test!(sa, tmin[0], |t| {
+                    let u = t.same_form(&sb);
+                    self.closest_pair(nodes, world, rays, [t, u], tmin, tmax, stats)
+                }),
+                None => [
+                    self.intersect(world, rays[0], tmin[0], tmax[0], stats),
+                    self.intersect(world, rays[1], tmin[1], tmax[1], stats),
+                ],
+            },
+            // SAFETY: as in `intersect`.
+            #[cfg(target_arch = "x86_64")]
+            Nodes::Eight(nodes, Wide::Avx2) => unsafe {
+                self.intersect_pair_avx2(nodes, world, rays, tmin, tmax, stats)
+            },
+            #[cfg(target_arch = "x86_64")]
+            Nodes::Eight(nodes, Wide::Avx512) => unsafe {
+                self.intersect_pair_avx512(nodes, world, rays, tmin, tmax, stats)
+            },
+        }
+    }
+
+    fn occluded(&self, world: &World, ray: &Ray, tmin: f32, tmax: f32, stats: &mut RayStats) -> bool {
+        match &self.nodes {
+            Nodes::Four(nodes) => self.occluded_four(nodes, world, ray, tmin, tmax, stats),
+            // SAFETY: as in `intersect`.
+            #[cfg(target_arch = "x86_64")]
+            Nodes::Eight(nodes, Wide::Avx2) => unsafe { self.occluded_avx2(nodes, world, ray, tmin, tmax, stats) },
+            #[cfg(target_arch = "x86_64")]
+            Nodes::Eight(nodes, Wide::Avx512) => unsafe { self.occluded_avx512(nodes, world, ray, tmin, tmax, stats) },
+        }
+    }
+}

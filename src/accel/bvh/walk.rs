@@ -1,0 +1,574 @@
+//! The walks: closest hit (one ray, or two side by side) and any hit,
+//! generic over the node width and the form of box test, with a fixed
+//! stack and no allocation per ray.
+
+use super::Bvh;
+use super::layout::{GENERIC_BIT, LEAF_BIT, NO_HINT, Node, blocks, leaf_range, node_at};
+use crate::accel::simd::{BoxTest, Ray4, SlabRay, Tri4, Tri8, nearest_lane, origin_slack, widen};
+use crate::geometry::Ray;
+use crate::stats::RayStats;
+use crate::world::{Hit, World};
+
+/// Traversal stack entries: at most `W - 1` pushes per level, and the
+/// depth is bounded by [`MAX_DEPTH`] plus the median splits below it.
+const STACK: usize = 1024;
+
+/// How much of a child's own leaves a step into it asks for: two 8-wide
+/// records (four 4-wide blocks). On the 1M-triangle terrain (interleaved
+/// runs, one thread, medians) bounce rays ran 0.7 to 5% faster with it
+/// (the more, the busier the machine's memory), shadow queries of the same
+/// rays 7 to 10%, primary rays 2.7%; 8 and 16 lines did no better, and
+/// asking for the pushed children's leaves too, or going on after the
+/// first hit, did not pay.
+const LEAF_HINT_BYTES: usize = 12 * 64;
+
+/// The traversal stack: fixed size, on the machine stack, never
+/// initialised beyond what is pushed (a per-ray memset of the whole array
+/// cost more than the traversal of a missing ray).
+struct Stack<T: Copy> {
+    items: [std::mem::MaybeUninit<T>; STACK],
+    len: usize,
+}
+
+impl<T: Copy> Stack<T> {
+    #[inline(always)]
+    fn new() -> Self {
+        Stack {
+            items: [const { std::mem::MaybeUninit::uninit() }; STACK],
+            len: 0,
+        }
+    }
+
+    #[inline(always)]
+    fn push(&mut self, v: T) {
+        // The build bounds the depth (MAX_DEPTH), so 3 entries per level
+        // fit; the index check keeps an impossible overflow a panic.
+        self.items[self.len] = std::mem::MaybeUninit::new(v);
+        self.len += 1;
+    }
+
+    #[inline(always)]
+    fn pop(&mut self) -> Option<T> {
+        if self.len == 0 {
+            return None;
+        }
+        self.len -= 1;
+        // SAFETY: every slot below `len` was written by `push`.
+        Some(unsafe { self.items[self.len].assume_init() })
+    }
+}
+
+impl Stack<(u32, f32)> {
+    /// Pushes `v` into the entries from `run` up, which are sorted far to
+    /// near (by distance), keeping them so: an insertion step, so the
+    /// nearest child pops first. It moves only entries strictly nearer
+    /// than `v`, so on equal distances the later push ends on top.
+    #[inline(always)]
+    fn sort_in(&mut self, run: usize, v: (u32, f32)) {
+        let mut j = self.len;
+        self.push(v);
+        // SAFETY: slots below `len` were written by `push`.
+        while j > run && unsafe { self.items[j - 1].assume_init() }.1 < v.1 {
+            self.items[j] = self.items[j - 1];
+            j -= 1;
+        }
+        self.items[j] = std::mem::MaybeUninit::new(v);
+    }
+}
+
+impl Bvh {
+    /// Asks for the lines of a pushed stack entry (a node's four, a
+    /// leaf's two triangle blocks) ahead of its pop: a bounce ray on a
+    /// large mesh waits on memory at every step down (see `ClosestWalk`).
+    #[inline(always)]
+    pub(super) fn prefetch<const W: usize>(&self, nodes: &[Node<W>], entry: u32) {
+        #[cfg(target_arch = "x86_64")]
+        {
+            use std::arch::x86_64::{_MM_HINT_T0, _mm_prefetch};
+            let (start, bytes) = if entry & LEAF_BIT == 0 {
+                (
+                    nodes.as_ptr().wrapping_add(entry as usize) as *const i8,
+                    size_of::<Node<W>>(),
+                )
+            } else {
+                let (first, count) = leaf_range(entry);
+                if W == 8 {
+                    (
+                        self.tri8.as_ptr().wrapping_add(first >> 1) as *const i8,
+                        size_of::<Tri8>(),
+                    )
+                } else {
+                    (
+                        self.tri4.as_ptr().wrapping_add(first) as *const i8,
+                        blocks(count) * size_of::<Tri4>(),
+                    )
+                }
+            };
+            // Every line the range touches; an address past the arrays is
+            // only a hint, never read.
+            let mut offset = 0;
+            while offset < bytes {
+                // SAFETY: prefetching never faults.
+                unsafe { _mm_prefetch::<_MM_HINT_T0>(start.wrapping_add(offset)) };
+                offset += 64;
+            }
+            // SAFETY: as above.
+            unsafe { _mm_prefetch::<_MM_HINT_T0>(start.wrapping_add(bytes - 1)) };
+        }
+    }
+
+    /// Asks for the first [`LEAF_HINT_BYTES`] of a child's own leaves
+    /// (`hint` is its [`Node::leaf_hint`]) as a walk steps into the child:
+    /// the child's test picks one of them often, and its lines then come
+    /// with the child's own instead of a memory wait after the test (as
+    /// Embree's layout, which puts a node's leaves after it in memory,
+    /// gets from the hardware's prefetchers).
+    #[inline(always)]
+    pub(super) fn prefetch_child_leaves<const W: usize>(&self, hint: u32) {
+        #[cfg(target_arch = "x86_64")]
+        if hint != NO_HINT {
+            use std::arch::x86_64::{_MM_HINT_T0, _mm_prefetch};
+            let start = if W == 8 {
+                self.tri8.as_ptr().wrapping_add(hint as usize >> 1) as *const i8
+            } else {
+                self.tri4.as_ptr().wrapping_add(hint as usize) as *const i8
+            };
+            for offset in (0..LEAF_HINT_BYTES).step_by(64) {
+                // SAFETY: prefetching never faults; an address past the
+                // arrays is only a hint.
+                unsafe { _mm_prefetch::<_MM_HINT_T0>(start.wrapping_add(offset)) };
+            }
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        let _ = hint;
+    }
+
+    /// Tests a leaf for a hit nearer than `*t_best`, updating it and `best`.
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    fn leaf_closest<const W: usize>(
+        &self,
+        world: &World,
+        entry: u32,
+        ray: &Ray,
+        ray4: &Ray4,
+        tmin: f32,
+        t_best: &mut f32,
+        best: &mut Option<Hit>,
+        stats: &mut RayStats,
+    ) {
+        let (first, count) = leaf_range(entry);
+        #[cfg(target_arch = "x86_64")]
+        if W == 8 && entry & GENERIC_BIT == 0 {
+            stats.intersections += count as u64;
+            // SAFETY: 8-wide nodes are traced only by the AVX2 and AVX-512
+            // copies, on CPUs that have them.
+            let (record, lanes) = self.leaf_record(first, count);
+            // The ray opaque here too, so the test broadcasts it from
+            // memory in the leaf rather than LLVM splatting it once per
+            // ray onto the stack (fourteen instructions of every ray's
+            // setup, for seven reloads a leaf that a broadcast does as
+            // cheaply): bunny bounce rays 741 -> 736 instructions, a ray
+            // missing the box 231 -> 220.
+            let (t, mask) = unsafe { record.intersect_avx(std::hint::black_box(ray), tmin, *t_best) };
+            if let Some((lane, t)) = nearest_lane(&t, mask & lanes) {
+                *t_best = t;
+                *best = Some(Hit {
+                    t,
+                    prim: self.record_prim(first, lane),
+                });
+            }
+            return;
+        }
+        if entry & GENERIC_BIT == 0 {
+            stats.intersections += count as u64;
+            for b in first..first + blocks(count) {
+                if let Some((lane, t)) = self.tri4[b].nearest(ray4, tmin, *t_best) {
+                    *t_best = t;
+                    *best = Some(Hit {
+                        t,
+                        prim: self.prims[4 * b + lane],
+                    });
+                }
+            }
+        } else {
+            // Opaque to the optimiser: without it LLVM hoists the per-ray
+            // parts of the sphere and ellipsoid tests (the direction's
+            // length, the ray splatted for the transform) out of the walk
+            // and keeps them on the stack, about 24 instructions more per
+            // ray even on a mesh, which has no such leaf (bunny bounce rays
+            // 820 -> 785 instructions in the kernel). A function of its own
+            // did the same for the setup but cost the loop more: the call
+            // clobbers every vector register. The world likewise: without
+            // it the loads of its shape arrays were hoisted and spilled
+            // (bunny bounce rays 754 -> 741 instructions).
+            let (ray, world) = std::hint::black_box((ray, world));
+            for &p in &self.prims[4 * first..4 * first + count] {
+                if let Some(t) = world.intersect_prim(p, ray, tmin, *t_best, stats) {
+                    *t_best = t;
+                    *best = Some(Hit { t, prim: p });
+                }
+            }
+        }
+    }
+
+    /// Whether a leaf has any hit in `(tmin, tmax)`.
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    fn leaf_any<const W: usize>(
+        &self,
+        world: &World,
+        entry: u32,
+        ray: &Ray,
+        ray4: &Ray4,
+        tmin: f32,
+        tmax: f32,
+        stats: &mut RayStats,
+    ) -> bool {
+        let (first, count) = leaf_range(entry);
+        #[cfg(target_arch = "x86_64")]
+        if W == 8 && entry & GENERIC_BIT == 0 {
+            // SAFETY: as in `leaf_closest`.
+            let (record, lanes) = self.leaf_record(first, count);
+            let (_, mask) = unsafe { record.intersect_avx(std::hint::black_box(ray), tmin, tmax) };
+            let mask = (mask & lanes) >> (4 * (first & 1));
+            // The lanes a one-at-a-time loop would have tested.
+            stats.intersections += if mask != 0 {
+                mask.trailing_zeros() as u64 + 1
+            } else {
+                count as u64
+            };
+            return mask != 0;
+        }
+        if entry & GENERIC_BIT == 0 {
+            let hit = Tri4::first_hit(&self.tri4[first..first + blocks(count)], ray4, tmin, tmax);
+            stats.intersections += hit.unwrap_or(count) as u64;
+            hit.is_some()
+        } else {
+            // As in `leaf_closest`.
+            let (ray, world) = std::hint::black_box((ray, world));
+            self.prims[4 * first..4 * first + count]
+                .iter()
+                .any(|&p| world.intersect_prim(p, ray, tmin, tmax, stats).is_some())
+        }
+    }
+
+    /// Closest-hit traversal for one form of box test: descends into the
+    /// nearest box hit without a stack round trip and pushes the others
+    /// far to near (see [`ClosestWalk::step`]).
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    pub(super) fn closest<const W: usize, T: BoxTest<W>>(
+        &self,
+        nodes: &[Node<W>],
+        world: &World,
+        ray: &Ray,
+        boxes: T,
+        tmin: f32,
+        tmax: f32,
+        stats: &mut RayStats,
+    ) -> Option<Hit> {
+        let mut walk = ClosestWalk::new(world, ray, boxes, tmin, tmax, self.prefetch_pushed, stats);
+        if !nodes.is_empty() {
+            let mut stack = Stack::new();
+            // A copy of the walk without the prefetches for structures
+            // that do not ask for them, so those pay no check for it at
+            // every step down (bunny bounce rays 2% slower with the checks).
+            if self.prefetch_pushed {
+                while walk.step::<true>(&mut stack, self, nodes, world, stats) {}
+            } else {
+                while walk.step::<false>(&mut stack, self, nodes, world, stats) {}
+            }
+        }
+        walk.best
+    }
+
+    /// Any-hit traversal for one form of box test; order does not matter,
+    /// so the first box hit is descended into and the rest pushed.
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    pub(super) fn any<const W: usize, T: BoxTest<W>>(
+        &self,
+        nodes: &[Node<W>],
+        world: &World,
+        ray: &Ray,
+        boxes: T,
+        tmin: f32,
+        tmax: f32,
+        stats: &mut RayStats,
+    ) -> bool {
+        if world.any_plane(ray, tmin, tmax, stats) {
+            return true;
+        }
+        if nodes.is_empty() {
+            return false;
+        }
+        // Two copies, as for the closest hit.
+        if self.prefetch_pushed {
+            self.any_walk::<W, T, true>(nodes, world, ray, boxes, tmin, tmax, stats)
+        } else {
+            self.any_walk::<W, T, false>(nodes, world, ray, boxes, tmin, tmax, stats)
+        }
+    }
+
+    /// [`Bvh::any`]'s walk of a non-empty tree, prefetching where `FETCH`.
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    fn any_walk<const W: usize, T: BoxTest<W>, const FETCH: bool>(
+        &self,
+        nodes: &[Node<W>],
+        world: &World,
+        ray: &Ray,
+        boxes: T,
+        tmin: f32,
+        tmax: f32,
+        stats: &mut RayStats,
+    ) -> bool {
+        let ray4 = Ray4::new(ray);
+        let t_limit = widen(tmax, origin_slack(ray));
+        // Until it stops, a shadow ray has no hit: it prefetches what it
+        // pushes wherever the structure does (`FETCH`).
+        let mut stack = Stack::<u32>::new();
+        let mut cur = 0u32;
+        loop {
+            if cur & LEAF_BIT == 0 {
+                let node = node_at(nodes, cur);
+                let (_, mut mask) = boxes.test(&node.boxes, tmin, t_limit);
+                if mask != 0 {
+                    let first = mask.trailing_zeros() as usize;
+                    mask &= mask - 1;
+                    while mask != 0 {
+                        let lane = mask.trailing_zeros() as usize;
+                        mask &= mask - 1;
+                        if FETCH {
+                            self.prefetch(nodes, node.child[lane]);
+                        }
+                        stack.push(node.child[lane]);
+                    }
+                    cur = node.child[first];
+                    if FETCH {
+                        self.prefetch_child_leaves::<W>(node.leaf_hint[first]);
+                    }
+                    continue;
+                }
+            } else if self.leaf_any::<W>(world, cur, ray, &ray4, tmin, tmax, stats) {
+                return true;
+            }
+            match stack.pop() {
+                Some(e) => cur = e,
+                None => return false,
+            }
+        }
+    }
+}
+
+/// One ray's closest-hit traversal, resumable: [`ClosestWalk::step`] does
+/// one node or leaf and leaves the next one in `cur`, so two rays can walk
+/// side by side, each one's node tests filling the other's waits.
+struct ClosestWalk<'r, const W: usize, T> {
+    ray: &'r Ray,
+    ray4: Ray4,
+    boxes: T,
+    tmin: f32,
+    t_best: f32,
+    best: Option<Hit>,
+    /// [`origin_slack`] of the ray once worked out, NaN before.
+    slack: f32,
+    cull: f32,
+    cur: u32,
+    /// Prefetching what it pushes ([`Bvh::prefetch`]): asked for, and no
+    /// hit yet (a ray with a hit culls most of what it pushed).
+    fetch: bool,
+}
+
+impl<'r, const W: usize, T: BoxTest<W>> ClosestWalk<'r, W, T> {
+    #[inline(always)]
+    fn new(world: &World, ray: &'r Ray, boxes: T, tmin: f32, tmax: f32, prefetch: bool, stats: &mut RayStats) -> Self {
+        let best = world.closest_plane(ray, tmin, tmax, stats);
+        let t_best = best.map_or(tmax, |h| h.t);
+        let mut walk = ClosestWalk {
+            ray,
+            ray4: Ray4::new(ray),
+            boxes,
+            tmin,
+            t_best,
+            best,
+            slack: f32::NAN,
+            cull: t_best,
+            cur: 0,
+            fetch: prefetch && best.is_none(),
+        };
+        if t_best != f32::INFINITY {
+            walk.widen_cull();
+        }
+        walk
+    }
+
+    /// `cull` for the current `t_best`, widened by the ray's
+    /// [`origin_slack`], which is worked out the first time it is needed:
+    /// an unbounded ray with no hit never needs it (`widen` leaves an
+    /// infinite distance infinite), and most bounce rays hit nothing, so
+    /// they skip its division and maxima (about 20 instructions a ray).
+    #[inline(always)]
+    fn widen_cull(&mut self) {
+        if self.slack.is_nan() {
+            self.slack = origin_slack(self.ray);
+        }
+        self.cull = widen(self.t_best, self.slack);
+    }
+
+    /// Tests `cur` and moves on to the next node or leaf to test; false
+    /// when the walk is over. `stack` is this walk's own (entries: a node
+    /// index, or a leaf word, with the entry distance); it is kept out of
+    /// the walk so the walk's few words stay in registers (inside, the
+    /// single-ray traversal ran 9% more instructions).
+    #[inline(always)]
+    fn step<const FETCH: bool>(
+        &mut self,
+        stack: &mut Stack<(u32, f32)>,
+        bvh: &Bvh,
+        nodes: &[Node<W>],
+        world: &World,
+        stats: &mut RayStats,
+    ) -> bool {
+        let cur = self.cur;
+        if cur & LEAF_BIT == 0 {
+            let node = node_at(nodes, cur);
+            let (dist, mut mask) = self.boxes.test(&node.boxes, self.tmin, self.cull);
+            if mask != 0 {
+                let first = mask.trailing_zeros() as usize;
+                mask &= mask - 1;
+                if mask == 0 {
+                    self.cur = node.child[first];
+                    if FETCH && self.fetch {
+                        bvh.prefetch_child_leaves::<W>(node.leaf_hint[first]);
+                    }
+                    return true;
+                }
+                let second = mask.trailing_zeros() as usize;
+                mask &= mask - 1;
+                let a = (node.child[first], dist[first]);
+                let b = (node.child[second], dist[second]);
+                if mask == 0 {
+                    // Two, the commonest case after one: push the far one
+                    // (on a tie, the lower lane) and go on with the near
+                    // one, no sort.
+                    let (near, far) = if a.1 < b.1 { (a, b) } else { (b, a) };
+                    if FETCH && self.fetch {
+                        bvh.prefetch(nodes, far.0);
+                        let near_lane = if a.1 < b.1 { first } else { second };
+                        bvh.prefetch_child_leaves::<W>(node.leaf_hint[near_lane]);
+                    }
+                    stack.push(far);
+                    self.cur = near.0;
+                    return true;
+                }
+                // Three or more: push them all, sort the pushed run so the
+                // nearest is on top (equal distances keep lane order, the
+                // later lane on top), and go on with it.
+                let run = stack.len;
+                if FETCH && self.fetch {
+                    bvh.prefetch(nodes, a.0);
+                    bvh.prefetch(nodes, b.0);
+                }
+                stack.push(a);
+                stack.sort_in(run, b);
+                while mask != 0 {
+                    let lane = mask.trailing_zeros() as usize;
+                    mask &= mask - 1;
+                    if FETCH && self.fetch {
+                        bvh.prefetch(nodes, node.child[lane]);
+                    }
+                    stack.sort_in(run, (node.child[lane], dist[lane]));
+                }
+                debug_assert!(stack.len - run >= 3);
+                let Some((entry, _)) = stack.pop() else {
+                    unreachable!("three entries were pushed")
+                };
+                self.cur = entry;
+                return true;
+            }
+        } else {
+            let before = self.t_best;
+            bvh.leaf_closest::<W>(
+                world,
+                cur,
+                self.ray,
+                &self.ray4,
+                self.tmin,
+                &mut self.t_best,
+                &mut self.best,
+                stats,
+            );
+            if self.t_best != before {
+                self.widen_cull();
+                self.fetch = false;
+            }
+        }
+        loop {
+            let Some((entry, near)) = stack.pop() else {
+                return false;
+            };
+            if near <= self.cull {
+                self.cur = entry;
+                return true;
+            }
+        }
+    }
+}
+
+impl Bvh {
+    /// Two closest-hit walks interleaved step by step; each returns what
+    /// [`Bvh::closest`] returns for its ray.
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    pub(super) fn closest_pair<const W: usize, T: BoxTest<W>>(
+        &self,
+        nodes: &[Node<W>],
+        world: &World,
+        rays: [&Ray; 2],
+        tests: [T; 2],
+        tmin: [f32; 2],
+        tmax: [f32; 2],
+        stats: &mut RayStats,
+    ) -> [Option<Hit>; 2] {
+        // No prefetch: each walk's waits are already filled by the other's
+        // work (with it, eye rays in pairs ran 4 to 10% slower on the sphere
+        // and the terrain).
+        let mut a = ClosestWalk::new(world, rays[0], tests[0], tmin[0], tmax[0], false, stats);
+        let mut b = ClosestWalk::new(world, rays[1], tests[1], tmin[1], tmax[1], false, stats);
+        if nodes.is_empty() {
+            return [a.best, b.best];
+        }
+        let (mut stack_a, mut stack_b) = (Stack::new(), Stack::new());
+        let (mut a_on, mut b_on) = (true, true);
+        while a_on && b_on {
+            a_on = a.step::<false>(&mut stack_a, self, nodes, world, stats);
+            b_on = b.step::<false>(&mut stack_b, self, nodes, world, stats);
+        }
+        while a_on {
+            a_on = a.step::<false>(&mut stack_a, self, nodes, world, stats);
+        }
+        while b_on {
+            b_on = b.step::<false>(&mut stack_b, self, nodes, world, stats);
+        }
+        [a.best, b.best]
+    }
+}
+
+/// The slab rays of two rays that one traversal loop can walk side by
+/// side: the same origin (eye rays of a pinhole camera), both taking the
+/// octant test, in the same octant. Rays from different points (bounces)
+/// walk different parts of the tree, and side by side their branches
+/// predict worse than one at a time (bunny and sphere bounce rays 10-25%
+/// slower when every same-octant pair was walked together), so they go
+/// one by one; the origin is compared first, before any reciprocal.
+#[inline(always)]
+pub(super) fn walkable_together(rays: [&Ray; 2], tmin: [f32; 2]) -> Option<[SlabRay; 2]> {
+    if rays[0].origin != rays[1].origin {
+        return None;
+    }
+    let slabs = [0, 1].map(|k| SlabRay::of(rays[k]));
+    let fits = |k: usize| slabs[k].takes_octant_test(tmin[k]);
+    (fits(0) && fits(1) && slabs[0].octant() == slabs[1].octant()).then_some(slabs)
+}
