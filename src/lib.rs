@@ -7,7 +7,7 @@
 //! beside the rays, per tile, and are merged once.
 //!
 //! ```
-//! use gridtrace::accel::Bvh;
+//! use gridtrace::accel::{self, AccelKind, BuildOptions};
 //! use gridtrace::render::{Progress, ProgressMode, Scene, ShadingOptions, Tracer, render};
 //! use gridtrace::scene::parse_scene;
 //!
@@ -16,8 +16,8 @@
 //!     Materials { numMaterials 1 PhongMaterial { diffuseColor 1 0 0 } }
 //!     Group { numObjects 1 MaterialIndex 0 Sphere { center 0 0 0 radius 1 } }";
 //! let scene = Scene::from_desc(parse_scene(text, "inline.txt".as_ref())?)?;
-//! let bvh = Bvh::build(&scene.world);
-//! let tracer = Tracer::new(&scene, &bvh, ShadingOptions::default());
+//! let bvh = accel::build(&scene.world, AccelKind::Bvh, &BuildOptions::default())?;
+//! let tracer = Tracer::new(&scene, bvh.accel(), ShadingOptions::default());
 //! let (frame, stats) = render(&scene, &tracer, 8, 8, &Progress::new(ProgressMode::Quiet, 1));
 //! // A pixel next to the centre sees the red sphere (no lights: flat colour)
 //! // a little beyond its front point at distance 9.

@@ -239,7 +239,7 @@ fn bench_refuses_a_kernel_it_cannot_run() {
     assert!(stderr.contains("this CPU runs the BVH kernels "), "{stderr}");
     assert!(stderr.contains("found `neon-16`"), "{stderr}");
     assert!(
-        stderr.contains("sse-4") || stderr.contains("scalar-4"),
+        stderr.contains("sse") || stderr.contains("scalar"),
         "the 4-wide copy runs everywhere: {stderr}"
     );
     let stderr = run(&["--grid", "auto", "--kernel", "sse-4"]);
@@ -248,14 +248,7 @@ fn bench_refuses_a_kernel_it_cannot_run() {
     let stderr = run(&["--accel", "linear", "--kernel", "sse"]);
     assert!(stderr.contains("--accel linear has one"), "{stderr}");
     // A name this CPU runs passes the check, and the missing mesh is what fails.
-    let stderr = run(&[
-        "--kernel",
-        if cfg!(target_arch = "x86_64") {
-            "sse-4"
-        } else {
-            "scalar-4"
-        },
-    ]);
+    let stderr = run(&["--kernel", if cfg!(target_arch = "x86_64") { "sse" } else { "scalar" }]);
     assert!(stderr.contains("absent.obj"), "{stderr}");
 }
 

@@ -8,7 +8,7 @@ mod common;
 use common::*;
 use glam::{Affine3A, Vec3};
 use gridtrace::accel::grid::{NestPolicy, auto_resolution};
-use gridtrace::accel::{Accelerator, Bvh, Grid, Linear};
+use gridtrace::accel::{self, AccelKind, Accelerator, BuildOptions, Bvh, Grid, Linear, Structure};
 use gridtrace::cli::RenderJob;
 use gridtrace::cli::args::{GridSpec, parse_render_args};
 use gridtrace::geometry::{Ellipsoid, Plane, Ray, Sphere, Triangle};
@@ -182,32 +182,102 @@ fn room(s: f32) -> Vec<Prim> {
         .collect()
 }
 
+/// Every structure the tests hold to brute force, as `accel::build` makes
+/// them: the uniform grid at `cells` and at its auto size, mailboxed or
+/// not, the nested grid (eager at `cells` when `eager`, else at 4x4x4, and
+/// the default at the auto size), and the BVH; the grids and the BVH in
+/// every copy of their walks this CPU runs.
+fn variants(cells: [u32; 3], eager: bool) -> Vec<(AccelKind, BuildOptions)> {
+    let at = |grid: GridSpec| BuildOptions {
+        grid,
+        ..BuildOptions::default()
+    };
+    let eager_at = BuildOptions {
+        nesting: Some(EAGER_NESTING),
+        ..at(GridSpec::Cells(if eager { cells } else { [4, 4, 4] }))
+    };
+    let mut v = Vec::new();
+    for kernel in Grid::kernels() {
+        let k = Some(kernel);
+        v.push((
+            AccelKind::Grid,
+            BuildOptions {
+                kernel: k,
+                ..at(GridSpec::Cells(cells))
+            },
+        ));
+        v.push((
+            AccelKind::Grid,
+            BuildOptions {
+                kernel: k,
+                ..at(GridSpec::Auto)
+            },
+        ));
+        v.push((
+            AccelKind::Nested,
+            BuildOptions {
+                kernel: k,
+                ..eager_at.clone()
+            },
+        ));
+        v.push((
+            AccelKind::Nested,
+            BuildOptions {
+                kernel: k,
+                ..at(GridSpec::Auto)
+            },
+        ));
+    }
+    for spec in [GridSpec::Cells(cells), GridSpec::Auto] {
+        v.push((
+            AccelKind::Grid,
+            BuildOptions {
+                mailbox: true,
+                ..at(spec)
+            },
+        ));
+    }
+    v.push((
+        AccelKind::Nested,
+        BuildOptions {
+            mailbox: true,
+            ..eager_at
+        },
+    ));
+    for kernel in Bvh::kernels() {
+        v.push((
+            AccelKind::Bvh,
+            BuildOptions {
+                kernel: Some(kernel),
+                ..BuildOptions::default()
+            },
+        ));
+    }
+    v
+}
+
+/// A variant's name in a failure message.
+fn variant_name((kind, o): &(AccelKind, BuildOptions)) -> String {
+    format!(
+        "{} {:?}{}{} kernel {}",
+        kind.name(),
+        o.grid,
+        if o.nesting.is_some() { " eager" } else { "" },
+        if o.mailbox { " mailboxed" } else { "" },
+        o.kernel.map_or("default", |k| k.name())
+    )
+}
+
 fn check_scene(prims: &[Prim], cells: [u32; 3], rays: &[(Ray, f32)]) -> Result<(), TestCaseError> {
     let world = build_world(prims);
-    let bvh = Bvh::build(&world);
-    let grids: [Box<dyn Accelerator>; 11] = [
-        Box::new(Grid::build(&world, cells).unwrap()),
-        Box::new(Grid::build(&world, cells).unwrap().baseline_only()),
-        Box::new(Grid::build(&world, cells).unwrap().with_mailbox()),
-        Box::new(Grid::build_nested(&world, GridSpec::Cells(cells), &EAGER_NESTING).unwrap()),
-        Box::new(
-            Grid::build_nested(&world, GridSpec::Cells(cells), &EAGER_NESTING)
-                .unwrap()
-                .with_mailbox(),
-        ),
-        Box::new(Grid::build_nested(&world, GridSpec::Auto, &NestPolicy::DEFAULT).unwrap()),
-        Box::new(
-            Grid::build_nested(&world, GridSpec::Cells(cells), &EAGER_NESTING)
-                .unwrap()
-                .baseline_only(),
-        ),
-        Box::new(Grid::build(&world, auto_resolution(&world)).unwrap()),
-        Box::new(bvh.clone().avx2_only()),
-        Box::new(bvh),
-        Box::new(Bvh::build_four_wide(&world)),
-    ];
+    let variants = variants(cells, true);
+    let grids: Vec<Structure> = variants
+        .iter()
+        .map(|(kind, options)| accel::build(&world, *kind, options).unwrap())
+        .collect();
+    let grids: Vec<&dyn Accelerator> = grids.iter().map(|g| g.accel()).collect();
     for grid in &grids {
-        check_pairs(grid.as_ref(), &world, rays)?;
+        check_pairs(*grid, &world, rays)?;
     }
     for (ray, tmin) in rays {
         let mut s = RayStats::default();
@@ -256,15 +326,35 @@ fn check_scene(prims: &[Prim], cells: [u32; 3], rays: &[(Ray, f32)]) -> Result<(
                 ray
             );
         }
-        // The copy the CPU runs (AVX-512: blocks two at a time) counts the
-        // tests and cells the baseline copy (one block at a time) counts.
-        for (fast, baseline) in [(0, 1), (3, 6)] {
-            let mut counted = [RayStats::default(); 2];
-            for (k, copy) in [fast, baseline].into_iter().enumerate() {
-                grids[copy].intersect(&world, ray, *tmin, f32::INFINITY, &mut counted[k]);
-                grids[copy].occluded(&world, ray, *tmin, 5.0, &mut counted[k]);
+        // Every copy of a grid's walks (AVX-512: blocks two at a time)
+        // counts the tests and cells the baseline copy (one block at a
+        // time) counts.
+        for (i, (kind, options)) in variants.iter().enumerate() {
+            if !matches!(kind, AccelKind::Grid | AccelKind::Nested) {
+                continue;
             }
-            prop_assert_eq!(counted[0], counted[1], "statistics differ between copies for {:?}", ray);
+            let same = |o: &BuildOptions| {
+                BuildOptions {
+                    kernel: None,
+                    ..o.clone()
+                } == BuildOptions {
+                    kernel: None,
+                    ..options.clone()
+                }
+            };
+            for (j, _) in variants
+                .iter()
+                .enumerate()
+                .skip(i + 1)
+                .filter(|(_, (k, o))| k == kind && same(o))
+            {
+                let mut counted = [RayStats::default(); 2];
+                for (k, copy) in [i, j].into_iter().enumerate() {
+                    grids[copy].intersect(&world, ray, *tmin, f32::INFINITY, &mut counted[k]);
+                    grids[copy].occluded(&world, ray, *tmin, 5.0, &mut counted[k]);
+                }
+                prop_assert_eq!(counted[0], counted[1], "statistics differ between copies for {:?}", ray);
+            }
         }
     }
     Ok(())
@@ -404,72 +494,22 @@ fn identity_for_line(words: &[String], assignment: u32) -> (usize, usize) {
     if let Some(GridSpec::Cells(c)) = course_grid {
         resolutions.insert(c);
     }
-    let mut differing = 0;
+    let mut builds = Vec::new();
     for cells in &resolutions {
-        let grid = Grid::build(&scene.world, *cells).unwrap();
-        let (img, stats) = render_with(&grid);
+        let options = BuildOptions {
+            grid: GridSpec::Cells(*cells),
+            ..BuildOptions::default()
+        };
+        builds.push((AccelKind::Grid, options));
+    }
+    builds.extend(variants([4, 4, 4], false));
+    let mut differing = 0;
+    for variant in &builds {
+        let name = variant_name(variant);
+        let built = accel::build(&scene.world, variant.0, &variant.1).unwrap();
+        let (img, stats) = render_with(built.accel());
         let diff = img.chunks(3).zip(reference.chunks(3)).filter(|(a, b)| a != b).count();
         differing += diff;
-        assert_eq!(
-            diff,
-            0,
-            "{}: grid {cells:?} differs from brute force in {diff} pixels",
-            words.join(" ")
-        );
-        assert_eq!(
-            stats.non_shadow_rays,
-            ref_stats.non_shadow_rays,
-            "{}: {cells:?}",
-            words.join(" ")
-        );
-        assert_eq!(
-            stats.shadow_rays,
-            ref_stats.shadow_rays,
-            "{}: {cells:?}",
-            words.join(" ")
-        );
-    }
-    let bvh = Bvh::build(&scene.world);
-    let others: [(&str, Box<dyn Accelerator>); 8] = [
-        ("the BVH's AVX2 code", Box::new(bvh.clone().avx2_only())),
-        ("the BVH", Box::new(bvh)),
-        ("the 4-wide BVH", Box::new(Bvh::build_four_wide(&scene.world))),
-        (
-            "the nested grid (eager)",
-            Box::new(Grid::build_nested(&scene.world, GridSpec::Cells([4, 4, 4]), &EAGER_NESTING).unwrap()),
-        ),
-        (
-            "the nested auto grid",
-            Box::new(Grid::build_nested(&scene.world, GridSpec::Auto, &NestPolicy::DEFAULT).unwrap()),
-        ),
-        (
-            "the nested auto grid's baseline code",
-            Box::new(
-                Grid::build_nested(&scene.world, GridSpec::Auto, &NestPolicy::DEFAULT)
-                    .unwrap()
-                    .baseline_only(),
-            ),
-        ),
-        (
-            "the auto grid's baseline code",
-            Box::new(
-                Grid::build(&scene.world, auto_resolution(&scene.world))
-                    .unwrap()
-                    .baseline_only(),
-            ),
-        ),
-        (
-            "the mailboxed auto grid",
-            Box::new(
-                Grid::build(&scene.world, auto_resolution(&scene.world))
-                    .unwrap()
-                    .with_mailbox(),
-            ),
-        ),
-    ];
-    for (name, accel) in &others {
-        let (img, stats) = render_with(accel.as_ref());
-        let diff = img.chunks(3).zip(reference.chunks(3)).filter(|(a, b)| a != b).count();
         assert_eq!(
             diff,
             0,
@@ -484,7 +524,7 @@ fn identity_for_line(words: &[String], assignment: u32) -> (usize, usize) {
         );
         assert_eq!(stats.shadow_rays, ref_stats.shadow_rays, "{}: {name}", words.join(" "));
     }
-    (resolutions.len() + others.len(), differing)
+    (builds.len(), differing)
 }
 
 fn identity_for_assignment(n: u32) -> usize {

@@ -7,38 +7,20 @@
 
 pub mod bvh;
 pub mod grid;
+pub mod kernel;
 mod linear;
 pub mod simd;
+mod structure;
 
 pub use bvh::Bvh;
 pub use grid::Grid;
+pub use kernel::Kernel;
 pub use linear::Linear;
+pub use structure::{AUTO_LINEAR_BELOW, AccelKind, BuildOptions, Structure, auto_kind, build, parse_kernel};
 
 use crate::geometry::Ray;
 use crate::stats::RayStats;
 use crate::world::{Hit, World};
-
-/// Whether the CPU runs the BVH's AVX2 copy of its 8-wide walks: AVX2 and
-/// FMA, and the bit-manipulation sets the copy is also compiled with
-/// (BMI1, BMI2, LZCNT, POPCNT; every Intel and AMD CPU with AVX2 has them).
-#[cfg(target_arch = "x86_64")]
-pub(crate) fn cpu_has_avx2_wide() -> bool {
-    std::arch::is_x86_feature_detected!("avx2")
-        && std::arch::is_x86_feature_detected!("fma")
-        && std::arch::is_x86_feature_detected!("bmi1")
-        && std::arch::is_x86_feature_detected!("bmi2")
-        && std::arch::is_x86_feature_detected!("lzcnt")
-        && std::arch::is_x86_feature_detected!("popcnt")
-}
-
-/// Whether the CPU runs the AVX-512 copies of the hot loops (F and VL: the
-/// 256-bit operations in EVEX encoding, with 32 vector registers).
-#[cfg(target_arch = "x86_64")]
-pub(crate) fn cpu_has_avx512() -> bool {
-    std::arch::is_x86_feature_detected!("avx2")
-        && std::arch::is_x86_feature_detected!("avx512f")
-        && std::arch::is_x86_feature_detected!("avx512vl")
-}
 
 /// Numbers in [0, 1] for the unit tests' random scenes and rays
 /// (xorshift32): the same sequence from a seed on every run and machine.
@@ -64,6 +46,14 @@ pub(crate) fn test_hit_bits(accel: &dyn Accelerator, world: &World, rays: &[Ray]
                 .map(|h| h.t.to_bits())
         })
         .collect()
+}
+
+/// A ray segment to trace: the ray and its interval `(tmin, tmax)`.
+#[derive(Clone, Copy, Debug)]
+pub struct Segment<'r> {
+    pub ray: &'r Ray,
+    pub tmin: f32,
+    pub tmax: f32,
 }
 
 pub trait Accelerator: Sync {
@@ -106,81 +96,5 @@ pub trait Accelerator: Sync {
     /// Grid resolution for the statistics block; zeros when not a grid.
     fn grid_cells(&self) -> [u32; 3] {
         [0; 3]
-    }
-}
-
-/// The accelerators a user can ask for by name (`-accel`).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum AccelKind {
-    Linear,
-    Grid,
-    /// The grid with child grids in crowded cells.
-    Nested,
-    Bvh,
-    /// Chosen from the scene by [`auto_kind`].
-    Auto,
-}
-
-impl std::str::FromStr for AccelKind {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
-        match s {
-            "linear" | "none" | "brute" => Ok(AccelKind::Linear),
-            "grid" => Ok(AccelKind::Grid),
-            "nested" => Ok(AccelKind::Nested),
-            "bvh" => Ok(AccelKind::Bvh),
-            "auto" => Ok(AccelKind::Auto),
-            _ => Err(format!(
-                "unknown accelerator `{s}`: use linear, grid, nested, bvh or auto"
-            )),
-        }
-    }
-}
-
-/// Primitive count below which testing everything beats any structure.
-pub const AUTO_LINEAR_BELOW: usize = 8;
-
-/// The rule behind `-accel auto`: brute force for a handful of primitives,
-/// the BVH otherwise (it matched or beat the best uniform grid on every
-/// scene measured; see the README).
-pub fn auto_kind(world: &World) -> AccelKind {
-    if world.bounded_prims().count() < AUTO_LINEAR_BELOW {
-        AccelKind::Linear
-    } else {
-        AccelKind::Bvh
-    }
-}
-
-/// A built accelerator of any kind (one per render, so the variants' sizes
-/// do not matter).
-#[allow(clippy::large_enum_variant)]
-pub enum Built {
-    Linear(Linear),
-    Grid(Grid),
-    Bvh(Bvh),
-}
-
-impl Built {
-    pub fn as_accel(&self) -> &dyn Accelerator {
-        match self {
-            Built::Linear(a) => a,
-            Built::Grid(a) => a,
-            Built::Bvh(a) => a,
-        }
-    }
-
-    pub fn grid(&self) -> Option<&Grid> {
-        match self {
-            Built::Grid(g) => Some(g),
-            _ => None,
-        }
-    }
-
-    pub fn name(&self) -> &'static str {
-        match self {
-            Built::Linear(_) => "linear",
-            Built::Grid(_) => "grid",
-            Built::Bvh(_) => "bvh",
-        }
     }
 }

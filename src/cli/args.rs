@@ -6,6 +6,7 @@
 //! validates words and values into [`RenderArgs`]; the render command then
 //! derives settings (formats from extensions, the accelerator) from them.
 
+use super::flags::{FlagReader, did_you_mean};
 use crate::error::{Error, Result};
 use std::path::PathBuf;
 
@@ -21,7 +22,8 @@ const fn flag(name: &'static str, values: &'static str, help: &'static str) -> F
     FlagSpec { name, values, help }
 }
 
-/// Every render flag. The README's table is written from this list.
+/// Every render flag: `--help` and the README's flag table are both made
+/// from this list ([`flag_table`]; a test holds the README to it).
 pub const FLAGS: &[FlagSpec] = &[
     flag("input", "<scene.txt>", "scene file to render (required)"),
     flag(
@@ -46,7 +48,7 @@ pub const FLAGS: &[FlagSpec] = &[
     flag(
         "bounces",
         "<n>",
-        "maximum reflection/refraction depth below an eye ray (default 0)",
+        "reflection/refraction depth below an eye ray (default 0, at most 64)",
     ),
     flag(
         "weight",
@@ -56,33 +58,30 @@ pub const FLAGS: &[FlagSpec] = &[
     flag(
         "grid",
         "<nx> <ny> <nz> | auto",
-        "trace through a uniform grid of that many cells",
-    ),
-    flag("visualize_grid", "", "render the grid's occupied cells as opaque cubes"),
-    flag(
-        "visualize_grid_count",
-        "",
-        "like -visualize_grid, coloured by objects per cell",
+        "trace through a uniform grid of that many cells (the course's RayCastFast); auto sizes it",
     ),
     flag(
         "accel",
         "linear|grid|nested|bvh|auto",
-        "acceleration structure (default: linear, or grid with -grid; nested: child grids in crowded cells)",
+        "the structure for every ray: linear (brute force, the default), grid (the default with -grid), \
+         nested (child grids in crowded cells), bvh, auto (linear below 8 primitives, else bvh)",
     ),
+    flag("visualize_grid", "", "render the grid's occupied cells as opaque cubes"),
+    flag("visualize_grid_count", "", "the same, coloured by primitives per cell"),
     flag(
         "mailbox",
         "",
-        "grid: test each primitive once per ray (scalar, with a mailbox) instead of packed SIMD cells",
+        "grid: test each primitive once per ray (a per-thread mailbox) instead of packed SIMD cells",
     ),
     flag(
         "no_mailbox",
         "",
-        "grid: packed cells, every cell tests its triangles (the default; undoes -mailbox)",
+        "grid: the packed cells (the default; undoes -mailbox)",
     ),
     flag(
         "stats",
         "",
-        "print the statistics block (printed by default; accepted for the course lines)",
+        "accepted; the statistics block is printed anyway, as in the 2003 edition",
     ),
     flag(
         "threads",
@@ -90,14 +89,42 @@ pub const FLAGS: &[FlagSpec] = &[
         "worker threads (default: all cores); the image does not depend on it",
     ),
     flag("quiet", "", "no statistics, progress or notes; errors only"),
-    flag("gui", "", "course OpenGL preview: accepted and ignored"),
+    flag(
+        "gui",
+        "",
+        "the course's OpenGL preview: accepted, reported once as not used",
+    ),
     flag(
         "tessellation",
         "<theta> <phi>",
-        "course OpenGL preview: accepted and ignored",
+        "the course's OpenGL preview: accepted, reported once as not used",
     ),
-    flag("gouraud", "", "course OpenGL preview: accepted and ignored"),
+    flag(
+        "gouraud",
+        "",
+        "the course's OpenGL preview: accepted, reported once as not used",
+    ),
 ];
+
+/// The render flags as a Markdown table, for the README.
+pub fn flag_table() -> String {
+    let cell = |s: &str| s.replace('|', "\\|");
+    let mut out = String::from("| flag | values | meaning |\n|---|---|---|\n");
+    for f in FLAGS {
+        out += &format!(
+            "| `-{}` / `--{}` | {} | {} |\n",
+            f.name,
+            f.name.replace('_', "-"),
+            if f.values.is_empty() {
+                String::new()
+            } else {
+                format!("`{}`", cell(f.values))
+            },
+            cell(f.help)
+        );
+    }
+    out
+}
 
 pub use crate::accel::grid::GridSpec;
 
@@ -153,200 +180,74 @@ pub const MAX_BOUNCES: u32 = 64;
 /// Largest image side: the TGA header stores 16-bit sizes.
 pub const MAX_SIDE: u32 = 16384;
 
-/// `-input`, `--input` and `--shade-back` all name `input`/`shade_back`.
-pub fn normalize_flag(word: &str) -> Option<String> {
-    let name = word.strip_prefix("--").or_else(|| word.strip_prefix('-'))?;
-    if name.is_empty() || name.starts_with('-') {
-        return None;
-    }
-    Some(name.replace('-', "_"))
-}
-
-fn edit_distance(a: &str, b: &str) -> usize {
-    let b: Vec<char> = b.chars().collect();
-    let mut prev: Vec<usize> = (0..=b.len()).collect();
-    for (i, ca) in a.chars().enumerate() {
-        let mut cur = vec![i + 1; b.len() + 1];
-        for (j, &cb) in b.iter().enumerate() {
-            cur[j + 1] = (prev[j] + (ca != cb) as usize).min(prev[j + 1] + 1).min(cur[j] + 1);
-        }
-        prev = cur;
-    }
-    prev[b.len()]
-}
-
-/// The nearest known flag name, if it is near enough to be a typo.
-pub fn suggest(name: &str, known: &[&str]) -> Option<String> {
-    known
-        .iter()
-        .map(|k| (edit_distance(name, k), *k))
-        .filter(|(d, k)| *d <= 2.max(k.len() / 3))
-        .min()
-        .map(|(_, k)| k.to_string())
-}
-
-/// Reads the `--flag value` words of a subcommand (bench, contact-sheet):
-/// one place for "expects a value" and "takes a number from lo to hi".
-pub struct FlagReader<'a> {
-    words: std::slice::Iter<'a, String>,
-    current: String,
-}
-
-impl<'a> FlagReader<'a> {
-    pub fn new(words: &'a [String]) -> Self {
-        FlagReader {
-            words: words.iter(),
-            current: String::new(),
-        }
-    }
-
-    /// The next flag as written and as normalised (`None` if it is not a flag).
-    pub fn next_flag(&mut self) -> Option<(String, Option<String>)> {
-        let w = self.words.next()?;
-        self.current = w.clone();
-        Some((w.clone(), normalize_flag(w)))
-    }
-
-    /// The value after the current flag.
-    pub fn value(&mut self, what: &str) -> Result<String> {
-        self.words
-            .next()
-            .cloned()
-            .ok_or_else(|| Error::Usage(format!("{} expects {what}", self.current)))
-    }
-
-    /// A number in `lo..=hi` after the current flag.
-    pub fn number<T>(&mut self, what: &str, lo: T, hi: T) -> Result<T>
-    where
-        T: std::str::FromStr + PartialOrd + std::fmt::Display + Copy,
-    {
-        let v = self.value(what)?;
-        v.parse::<T>()
-            .ok()
-            .filter(|n| *n >= lo && *n <= hi)
-            .ok_or_else(|| Error::Usage(format!("{} takes {what} from {lo} to {hi}, found `{v}`", self.current)))
-    }
-}
-
-struct Words<'a> {
-    words: &'a [String],
-    pos: usize,
-}
-
-impl Words<'_> {
-    fn value(&mut self, flag: &str, what: &str) -> Result<&str> {
-        match self.words.get(self.pos) {
-            Some(w) if normalize_flag(w).is_none() || w.parse::<f64>().is_ok() => {
-                self.pos += 1;
-                Ok(w)
-            }
-            found => Err(Error::Usage(format!(
-                "-{flag} expects {what}, found {}",
-                found
-                    .map(|w| format!("`{w}`"))
-                    .unwrap_or_else(|| "the end of the command line".into())
-            ))),
-        }
-    }
-
-    fn float(&mut self, flag: &str, what: &str) -> Result<f32> {
-        let w = self.value(flag, what)?;
-        match w.parse::<f32>() {
-            Ok(v) if v.is_finite() => Ok(v),
-            _ => Err(Error::Usage(format!("-{flag} expects {what} (a number), found `{w}`"))),
-        }
-    }
-
-    fn uint(&mut self, flag: &str, what: &str, min: u32, max: u32) -> Result<u32> {
-        let w = self.value(flag, what)?;
-        match w.parse::<i64>() {
-            Ok(v) if v >= min as i64 && v <= max as i64 => Ok(v as u32),
-            Ok(v) => Err(Error::Usage(format!(
-                "-{flag}: {what} must be between {min} and {max}, found {v}"
-            ))),
-            Err(_) => Err(Error::Usage(format!(
-                "-{flag} expects {what} (a whole number), found `{w}`"
-            ))),
-        }
-    }
-
-    fn path(&mut self, flag: &str, what: &str) -> Result<PathBuf> {
-        Ok(PathBuf::from(self.value(flag, what)?))
-    }
-}
-
 pub fn parse_render_args(words: &[String]) -> Result<RenderArgs> {
     let mut a = RenderArgs::default();
-    let mut w = Words { words, pos: 0 };
-    while let Some(word) = words.get(w.pos) {
-        w.pos += 1;
-        let Some(name) = normalize_flag(word) else {
+    let mut w = FlagReader::new(words);
+    while let Some((word, name)) = w.next_word() {
+        let Some(name) = name else {
             return Err(Error::Usage(format!(
                 "unexpected `{word}`: flags start with `-` (e.g. -input scene.txt)"
             )));
         };
         match name.as_str() {
-            "input" | "i" => a.input = Some(w.path("input", "a scene file")?),
-            "output" | "o" => a.output = Some(w.path("output", "an image file")?),
+            "input" | "i" => a.input = Some(w.path("a scene file")?),
+            "output" | "o" => a.output = Some(w.path("an image file")?),
             "size" => {
-                let width = w.uint("size", "the width", 1, MAX_SIDE)?;
-                let height = w.uint("size", "the height", 1, MAX_SIDE)?;
+                let width = w.uint("the width", 1, MAX_SIDE)?;
+                let height = w.uint("the height", 1, MAX_SIDE)?;
                 a.size = (width, height);
             }
             "depth" => {
-                let t0 = w.float("depth", "t0, t1 and a file")?;
-                let t1 = w.float("depth", "t1 and a file")?;
+                let t0 = w.float("t0, t1 and a file")?;
+                let t1 = w.float("t1 and a file")?;
                 if t1 == t0 {
                     return Err(Error::Usage(format!("-depth: t0 and t1 must differ, both are {t0}")));
                 }
-                let file = w.path("depth", "a file after t0 and t1")?;
+                let file = w.path("a file after t0 and t1")?;
                 a.depth = Some((t0, t1, file));
             }
-            "normals" => a.normals = Some(w.path("normals", "an image file")?),
+            "normals" => a.normals = Some(w.path("an image file")?),
             "shade_back" => a.shade_back = true,
             "shadows" => a.shadows = true,
             "no_shadows" => a.shadows = false,
-            "bounces" => a.bounces = w.uint("bounces", "a depth", 0, MAX_BOUNCES)?,
+            "bounces" => a.bounces = w.uint("a depth", 0, MAX_BOUNCES)?,
             "weight" => {
-                let v = w.float("weight", "a weight")?;
+                let v = w.float("a weight")?;
                 if v < 0.0 {
                     return Err(Error::Usage(format!("-weight must not be negative, found {v}")));
                 }
                 a.weight = v;
             }
             "grid" => {
-                if words.get(w.pos).map(String::as_str) == Some("auto") {
-                    w.pos += 1;
-                    a.grid = Some(GridSpec::Auto);
+                a.grid = Some(if w.take_if("auto") {
+                    GridSpec::Auto
                 } else {
-                    let nx = w.uint("grid", "nx", 1, u32::MAX)?;
-                    let ny = w.uint("grid", "ny", 1, u32::MAX)?;
-                    let nz = w.uint("grid", "nz", 1, u32::MAX)?;
-                    a.grid = Some(GridSpec::Cells([nx, ny, nz]));
-                }
+                    let nx = w.uint("nx", 1, u32::MAX)?;
+                    let ny = w.uint("ny", 1, u32::MAX)?;
+                    let nz = w.uint("nz", 1, u32::MAX)?;
+                    GridSpec::Cells([nx, ny, nz])
+                });
             }
             "visualize_grid" => a.visualize_grid = true,
             "visualize_grid_count" => a.visualize_grid_count = true,
             "mailbox" => a.mailbox = true,
             "no_mailbox" => a.mailbox = false,
             "accel" => {
-                let v = w.value("accel", "linear, grid, bvh or auto")?;
+                let v = w.value("linear, grid, nested, bvh or auto")?;
                 a.accel = Some(v.parse().map_err(|e: String| Error::Usage(format!("-accel: {e}")))?);
             }
             "stats" => {}
-            "threads" | "j" => a.threads = Some(w.uint("threads", "a thread count", 1, 1024)? as usize),
+            "threads" | "j" => a.threads = Some(w.uint("a thread count", 1, 1024)? as usize),
             "quiet" | "q" => a.quiet = true,
             "gui" | "gouraud" => a.ignored.push(format!("-{name}")),
             "tessellation" => {
-                w.float("tessellation", "theta and phi steps")?;
-                w.float("tessellation", "the phi steps")?;
+                w.float("theta and phi steps")?;
+                w.float("the phi steps")?;
                 a.ignored.push("-tessellation".into());
             }
             _ => {
                 let known: Vec<&str> = FLAGS.iter().map(|f| f.name).collect();
-                let hint = suggest(&name, &known)
-                    .map(|s| format!("; did you mean -{s}?"))
-                    .unwrap_or_default();
+                let hint = did_you_mean(&name, &known);
                 return Err(Error::Usage(format!(
                     "unknown flag `{word}`{hint} (gridtrace --help lists them)"
                 )));

@@ -7,9 +7,9 @@
 //! 8 f32 (origin, tnear, direction, tfar) and Embree's hit (f32 t, +inf for a
 //! miss; f32 unused; u32 triangle index). A slot with tfar < 0 is padding.
 
-use super::args::FlagReader;
-use crate::accel::grid::{Grid, GridSpec, NestPolicy};
-use crate::accel::{AccelKind, Accelerator, Built, Bvh, Linear};
+use super::flags::{FlagReader, did_you_mean};
+use crate::accel::grid::GridSpec;
+use crate::accel::{self, AccelKind, Accelerator, BuildOptions, Kernel, Structure, parse_kernel};
 use crate::error::{Error, Result};
 use crate::geometry::{Ray, Triangle};
 use crate::scene::obj::read_obj_file;
@@ -81,8 +81,13 @@ struct BenchArgs {
     pairs: bool,
     /// The copy of the BVH's or the grid's walks to time (`--kernel`),
     /// where not the one the CPU would pick.
-    kernel: Option<String>,
+    kernel: Option<Kernel>,
 }
+
+/// `bench`'s flags, for suggestions.
+const KNOWN: &[&str] = &[
+    "obj", "rays", "accel", "grid", "query", "threads", "repeat", "pairs", "kernel",
+];
 
 fn parse(words: &[String]) -> Result<BenchArgs> {
     let mut obj = None;
@@ -96,8 +101,8 @@ fn parse(words: &[String]) -> Result<BenchArgs> {
     let mut pairs = false;
     let mut kernel = None;
     let mut flags = FlagReader::new(words);
-    while let Some((w, name)) = flags.next_flag() {
-        let mut value = |what: &str| flags.value(what);
+    while let Some((w, name)) = flags.next_word() {
+        let mut value = |what: &str| flags.value(what).map(str::to_string);
         match name.as_deref() {
             Some("obj") => obj = Some(PathBuf::from(value("an .obj file")?)),
             Some("rays") => rays = Some(PathBuf::from(value("a .rays file")?)),
@@ -132,31 +137,20 @@ fn parse(words: &[String]) -> Result<BenchArgs> {
                     }
                 }
             }
-            Some("threads") => threads = Some(flags.number("a count", 1usize, 1024)?),
-            Some("repeat") => repeat = flags.number("a count", 1usize, 1000)?,
+            Some("threads") => threads = Some(flags.uint("a count", 1, 1024)? as usize),
+            Some("repeat") => repeat = flags.uint("a count", 1, 1000)? as usize,
             Some("pairs") => pairs = true,
             Some("kernel") => kernel = Some(value("a kernel name")?),
-            _ => return Err(Error::Usage(format!("bench: unknown argument `{w}`"))),
+            _ => {
+                let hint = did_you_mean(name.as_deref().unwrap_or(w), KNOWN);
+                return Err(Error::Usage(format!("bench: unknown argument `{w}`{hint}")));
+            }
         }
     }
     let accel = accel.unwrap_or(if grid_given { AccelKind::Grid } else { AccelKind::Bvh });
-    if let Some(k) = &kernel {
-        let (what, runs) = match accel {
-            AccelKind::Bvh | AccelKind::Auto => ("BVH", Bvh::kernels()),
-            AccelKind::Grid | AccelKind::Nested => ("grid", Grid::kernels()),
-            AccelKind::Linear => {
-                return Err(Error::Usage(
-                    "--kernel picks a BVH's or a grid's traversal code; --accel linear has one".into(),
-                ));
-            }
-        };
-        if !runs.contains(&k.as_str()) {
-            return Err(Error::Usage(format!(
-                "--kernel: this CPU runs the {what} kernels {}, found `{k}`",
-                runs.join(", ")
-            )));
-        }
-    }
+    // Before any file is read: a kernel this CPU cannot run is the user's
+    // error, not a failure halfway through.
+    let kernel = kernel.map(|name| parse_kernel(accel, &name)).transpose()?;
     Ok(BenchArgs {
         obj: obj.ok_or_else(|| Error::Usage("bench needs --obj MESH.obj".into()))?,
         rays: rays.ok_or_else(|| Error::Usage("bench needs --rays FILE.rays".into()))?,
@@ -311,49 +305,13 @@ pub fn mismatches(rays: &[BenchRay], ours: &[f32], query: Query) -> usize {
         .count()
 }
 
-/// The structure's name in the output lines: the kind asked for (a nested
-/// grid that needed no child grids is still reported as `nested`).
-fn accel_name(kind: AccelKind) -> &'static str {
-    match kind {
-        AccelKind::Linear => "linear",
-        AccelKind::Grid => "grid",
-        AccelKind::Nested => "nested",
-        AccelKind::Bvh | AccelKind::Auto => "bvh",
-    }
-}
-
-fn build(a: &BenchArgs, world: &World) -> Result<Built> {
-    Ok(match a.accel {
-        AccelKind::Linear => Built::Linear(Linear),
-        AccelKind::Grid | AccelKind::Nested => {
-            let policy = if a.accel == AccelKind::Nested {
-                NestPolicy::DEFAULT
-            } else {
-                NestPolicy::FLAT
-            };
-            let size = a.grid.map_or(GridSpec::Auto, GridSpec::Cells);
-            let grid = Grid::build_nested(world, size, &policy)?;
-            Built::Grid(match &a.kernel {
-                // `parse` took only a name this CPU runs.
-                Some(k) => grid.for_kernel(k).expect("a kernel this CPU runs"),
-                None => grid,
-            })
-        }
-        AccelKind::Bvh | AccelKind::Auto => Built::Bvh(match &a.kernel {
-            // `parse` took only a name this CPU runs.
-            Some(k) => Bvh::build_for_kernel(world, k).expect("a kernel this CPU runs"),
-            None => Bvh::build(world),
-        }),
-    })
-}
-
-/// Bytes of the structure itself, without the mesh.
-fn structure_bytes(b: &Built) -> usize {
-    match b {
-        Built::Linear(_) => 0,
-        Built::Grid(g) => g.memory_bytes(),
-        Built::Bvh(b) => b.memory_bytes(),
-    }
+fn build(a: &BenchArgs, world: &World) -> Result<Structure> {
+    let options = BuildOptions {
+        grid: a.grid.map_or(GridSpec::Auto, GridSpec::Cells),
+        kernel: a.kernel,
+        ..BuildOptions::default()
+    };
+    accel::build(world, a.accel, &options)
 }
 
 pub fn run_bench(words: &[String]) -> Result<()> {
@@ -395,7 +353,7 @@ pub fn run_bench(words: &[String]) -> Result<()> {
     let one = rayon::ThreadPoolBuilder::new()
         .num_threads(1)
         .build()
-        .map_err(|e| Error::Invalid(e.to_string()))?;
+        .map_err(|e| Error::Internal(format!("cannot start worker threads: {e}")))?;
     let mut best: Option<(f64, f64)> = None;
     let mut built = None;
     for _ in 0..3 {
@@ -410,27 +368,28 @@ pub fn run_bench(words: &[String]) -> Result<()> {
     let built = built.expect("built three times");
     let (wall, cpu) = best.expect("three builds");
     let mesh_bytes = world.triangles.len() * std::mem::size_of::<Triangle>();
-    let structure = structure_bytes(&built);
-    let cells = match &built {
-        Built::Grid(g) => {
+    let structure = built.memory_bytes();
+    let mut cells = match built.grid() {
+        Some(g) => {
             let c = g.geometry().cells;
             format!(
-                " cells={}x{}x{} child_grids={} large_prims={} kernel={}",
+                " cells={}x{}x{} child_grids={} large_prims={}",
                 c[0],
                 c[1],
                 c[2],
                 g.child_count(),
                 g.large_count(),
-                g.kernel()
             )
         }
-        Built::Bvh(b) => format!(" kernel={}", b.kernel()),
-        Built::Linear(_) => String::new(),
+        None => String::new(),
     };
+    if let Some(k) = built.kernel() {
+        cells += &format!(" kernel={k}");
+    }
     println!(
         "build accel={}{cells} threads=1 wall_ms_best={wall:.2} cpu_ms_best={cpu:.2} structure_bytes_per_triangle={:.1} \
          bytes_per_triangle={:.1}",
-        accel_name(a.accel),
+        built.name(),
         structure as f64 / world.triangles.len().max(1) as f64,
         (structure + mesh_bytes) as f64 / world.triangles.len().max(1) as f64
     );
@@ -450,8 +409,8 @@ pub fn run_bench(words: &[String]) -> Result<()> {
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(threads)
             .build()
-            .map_err(|e| Error::Invalid(e.to_string()))?;
-        let accel = built.as_accel();
+            .map_err(|e| Error::Internal(format!("cannot start worker threads: {e}")))?;
+        let accel = built.accel();
         let trace = |out: &mut [f32]| {
             if paired {
                 trace_pass_pairs(&world, accel, &rays, out)
@@ -476,7 +435,7 @@ pub fn run_bench(words: &[String]) -> Result<()> {
             "trace accel={} rays={label} query={} threads={threads} nrays={valid} hits={hits} sum_t={:.6} \
              wall_ms_median={:.3} cpu_ms_median={:.3} mrays_wall_median={:.3} mrays_per_core_cpu_median={:.3} \
              mrays_per_core_cpu_best={:.3} mismatches={} isect_per_ray={:.2} cells_per_ray={:.2} pairs={}",
-            accel_name(a.accel),
+            built.name(),
             if a.query == Query::Closest { "closest" } else { "any" },
             if a.query == Query::Closest { sum_t } else { 0.0 },
             wall * 1e3,
@@ -542,7 +501,7 @@ mod tests {
             false,
         ));
         world.triangle_materials.push(0);
-        let bvh = Bvh::build(&world);
+        let bvh = crate::accel::Bvh::build(&world);
         let mut out = vec![f32::INFINITY; 3];
         trace_pass(&world, &bvh, &rays, Query::Closest, &mut out);
         assert_eq!(out[0], 5.0);

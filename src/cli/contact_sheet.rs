@@ -3,6 +3,7 @@
 //! person can review every course scene at a glance.
 
 use super::args::parse_render_args;
+use super::flags::{FlagReader, did_you_mean};
 use super::render_cmd::{RenderJob, run_render};
 use crate::error::{Error, Result};
 use crate::image::font::draw_text;
@@ -28,16 +29,20 @@ fn parse(words: &[String]) -> Result<SheetArgs> {
         columns: 10,
     };
     let mut scenes = None;
-    let mut flags = super::args::FlagReader::new(words);
-    while let Some((w, name)) = flags.next_flag() {
+    let mut flags = FlagReader::new(words);
+    while let Some((w, name)) = flags.next_word() {
         match name.as_deref() {
-            Some("scenes") => scenes = Some(PathBuf::from(flags.value("the course scenes folder")?)),
-            Some("output" | "o") => a.output = PathBuf::from(flags.value("a .png file")?),
-            Some("keep") => a.keep = Some(PathBuf::from(flags.value("a folder for the images")?)),
-            Some("thumb") => a.thumb = flags.number("a size in pixels", 16, 1024)?,
-            Some("columns") => a.columns = flags.number("a count", 1, 100)?,
+            Some("scenes") => scenes = Some(flags.path("the course scenes folder")?),
+            Some("output" | "o") => a.output = flags.path("a .png file")?,
+            Some("keep") => a.keep = Some(flags.path("a folder for the images")?),
+            Some("thumb") => a.thumb = flags.uint("a size in pixels", 16, 1024)?,
+            Some("columns") => a.columns = flags.uint("a count", 1, 100)?,
             _ => {
-                return Err(Error::Usage(format!("contact-sheet: unknown argument `{w}`")));
+                let hint = did_you_mean(
+                    name.as_deref().unwrap_or(w),
+                    &["scenes", "output", "keep", "thumb", "columns"],
+                );
+                return Err(Error::Usage(format!("contact-sheet: unknown argument `{w}`{hint}")));
             }
         }
     }
@@ -53,7 +58,7 @@ pub fn render_course(scenes: &Path, dir: &Path) -> Result<Vec<(String, PathBuf)>
         let commands = scenes.join(format!("assignment{n}/COMMANDS.txt"));
         let text = std::fs::read_to_string(&commands).map_err(|e| Error::file(&commands, e))?;
         let out_dir = dir.join(format!("assignment{n}"));
-        std::fs::create_dir_all(&out_dir).map_err(|e| Error::file(&out_dir, e))?;
+        std::fs::create_dir_all(&out_dir).map_err(|e| Error::write(&out_dir, e))?;
         for line in text.lines().filter(|l| l.starts_with("raytracer ")) {
             let words: Vec<String> = line.split_whitespace().skip(1).map(String::from).collect();
             let mut args = parse_render_args(&words)?;
@@ -150,7 +155,7 @@ pub fn run_contact_sheet(words: &[String]) -> Result<()> {
     let img = image::RgbImage::from_raw(sw, sh, sheet).expect("sheet buffer size");
     let mut bytes = Vec::new();
     img.write_to(&mut std::io::Cursor::new(&mut bytes), image::ImageFormat::Png)
-        .map_err(|e| Error::Invalid(format!("PNG encoding failed: {e}")))?;
+        .map_err(|e| Error::Internal(format!("PNG encoding failed: {e}")))?;
     write_atomically(&a.output, &bytes)?;
     if a.keep.is_none() {
         let _ = std::fs::remove_dir_all(&dir);

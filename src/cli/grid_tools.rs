@@ -1,7 +1,8 @@
 //! Subcommands that show the grid itself: `voxels` prints the occupancy of
 //! each z slice, `march` prints the cells a ray visits.
 
-use super::args::{GridSpec, normalize_flag, parse_render_args};
+use super::args::{GridSpec, parse_render_args};
+use super::flags::{FlagReader, did_you_mean};
 use super::render_cmd::RenderJob;
 use crate::accel::grid::{GridGeometry, auto_resolution, rasterize_occupancy};
 use crate::error::{Error, Result};
@@ -63,51 +64,30 @@ pub fn run_march(words: &[String]) -> Result<()> {
     let mut origin = None;
     let mut direction = None;
     let mut tmin = 0.0f32;
-    let mut i = 0;
-    let numbers = |at: usize, n: usize, flag: &str| -> Result<Vec<f32>> {
-        let vals: Vec<f32> = words
-            .get(at..at + n)
-            .ok_or_else(|| Error::Usage(format!("{flag} expects {n} numbers")))?
-            .iter()
-            .map(|w| w.parse::<f32>().ok().filter(|v| v.is_finite()))
-            .collect::<Option<_>>()
-            .ok_or_else(|| {
-                Error::Usage(format!(
-                    "{flag} expects {n} numbers, found `{}`",
-                    words[at..at + n].join(" ")
-                ))
-            })?;
-        Ok(vals)
-    };
-    while i < words.len() {
-        let flag = words[i].as_str();
-        match normalize_flag(flag).as_deref() {
+    let mut flags = FlagReader::new(words);
+    while let Some((w, name)) = flags.next_word() {
+        match name.as_deref() {
             Some("bounds") => {
-                let v = numbers(i + 1, 6, flag)?;
+                let v = flags.floats::<6>("X0 Y0 Z0 X1 Y1 Z1")?;
                 bounds = Some(Aabb::new(Vec3::new(v[0], v[1], v[2]), Vec3::new(v[3], v[4], v[5])));
-                i += 7;
             }
             Some("cells") => {
-                let v = numbers(i + 1, 3, flag)?;
-                if v.iter().any(|&c| c < 1.0 || c.fract() != 0.0 || c > 4096.0) {
-                    return Err(Error::Usage("--cells takes three whole numbers from 1 to 4096".into()));
+                let mut c = [0; 3];
+                for n in &mut c {
+                    *n = flags.uint("NX NY NZ", 1, 4096)?;
                 }
-                cells = Some([v[0] as u32, v[1] as u32, v[2] as u32]);
-                i += 4;
+                cells = Some(c);
             }
-            Some("origin") => {
-                origin = Some(Vec3::from_slice(&numbers(i + 1, 3, flag)?));
-                i += 4;
+            Some("origin") => origin = Some(Vec3::from_array(flags.floats::<3>("X Y Z")?)),
+            Some("direction") => direction = Some(Vec3::from_array(flags.floats::<3>("X Y Z")?)),
+            Some("tmin") => tmin = flags.float("a distance")?,
+            _ => {
+                let hint = did_you_mean(
+                    name.as_deref().unwrap_or(w),
+                    &["bounds", "cells", "origin", "direction", "tmin"],
+                );
+                return Err(Error::Usage(format!("march: unknown argument `{w}`{hint}")));
             }
-            Some("direction") => {
-                direction = Some(Vec3::from_slice(&numbers(i + 1, 3, flag)?));
-                i += 4;
-            }
-            Some("tmin") => {
-                tmin = numbers(i + 1, 1, flag)?[0];
-                i += 2;
-            }
-            _ => return Err(Error::Usage(format!("march: unknown argument `{flag}`"))),
         }
     }
     let need = |what: &str| Error::Usage(format!("march needs {what}"));

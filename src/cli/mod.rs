@@ -1,14 +1,16 @@
 //! The command-line front end: subcommands, the course's render flags, and
-//! the mapping of every outcome to an exit code (0 success, 2 user error).
+//! the mapping of every outcome to an exit code: 0 success, 2 the user's
+//! error (a bad scene, flag or input file), 1 any other failure (an output
+//! that could not be written, an internal error).
 
 pub mod args;
 pub mod bench;
 pub mod contact_sheet;
+pub mod flags;
 pub mod grid_tools;
 mod render_cmd;
 pub mod sweep;
 
-use crate::error::Error;
 use std::io::Write;
 
 pub use render_cmd::{RenderJob, run_render};
@@ -25,20 +27,56 @@ The course's own command lines work as they are (the word `raytracer` in front
 is accepted too).
 ";
 
-const SUBCOMMANDS: &str = "
-subcommands:
-  demo [render flags]                      the bundled scene (640x480, grid auto, 5 bounces); -output demo.png
-  voxels -input F -grid NX NY NZ           the grid as a modelling primitive: occupancy per z slice, as text
-  march --bounds X0 Y0 Z0 X1 Y1 Z1 --cells NX NY NZ --origin X Y Z --direction X Y Z
-                                           the cells a ray visits (3DDDA), one line each
-  sweep -input F -size W H [--from 1 --to 64] [--repeat 3] [--csv F] [--svg F] [render flags]
-                                           time, intersections/ray, cells/ray against grid resolution
-  bench --obj MESH.obj --rays FILE.rays [--accel linear|grid|nested|bvh] [--grid auto|NX,NY,NZ]
-        [--query closest|any] [--threads N] [--repeat R] [--pairs] [--kernel NAME]
-                                           trace an embree_bench ray file; key=value figures, mismatches;
-                                           --kernel: one copy of the walks (BVH avx512-8|avx2-8|sse-4, grid avx512|sse)
-  contact-sheet --scenes DIR [-output F]   every course command line, tiled into one labelled PNG
-";
+/// A subcommand: how it is called and what it does.
+pub struct SubcommandSpec {
+    pub usage: &'static str,
+    pub help: &'static str,
+}
+
+const fn sub(usage: &'static str, help: &'static str) -> SubcommandSpec {
+    SubcommandSpec { usage, help }
+}
+
+/// Every subcommand: `--help` and the README's table come from this list.
+pub const SUBCOMMANDS: &[SubcommandSpec] = &[
+    sub(
+        "demo [render flags]",
+        "the bundled scene (a torus mesh, a mirror and a glass sphere, a checkerboard floor): 640x480, \
+         -accel auto, 5 bounces, written to demo.png unless -output says otherwise",
+    ),
+    sub(
+        "voxels -input F -grid NX NY NZ",
+        "the grid as a modelling primitive: each cell opaque or empty, printed per z slice",
+    ),
+    sub(
+        "march --bounds X0 Y0 Z0 X1 Y1 Z1 --cells NX NY NZ --origin X Y Z --direction X Y Z [--tmin T]",
+        "the cells a ray visits (3DDDA), one line each: i j k, entry and exit t, the normal of the entry face",
+    ),
+    sub(
+        "sweep -input F -size W H [--from 1 --to 64] [--repeat 3] [--csv F] [--svg F] [render flags]",
+        "renders over a range of grid resolutions (cubic and shaped to the scene box) and writes a CSV and a \
+         plot of time, intersections per ray and cells per ray, the fastest marked",
+    ),
+    sub(
+        "bench --obj MESH.obj --rays FILE.rays [--accel KIND] [--grid auto|NX,NY,NZ] [--query closest|any] \
+         [--threads N] [--repeat R] [--pairs] [--kernel NAME]",
+        "traces a ray file written by embree_bench --write-rays; prints key=value lines (build, trace per thread \
+         count, memory) with mismatches against Embree's hits; --kernel times one copy of the walks",
+    ),
+    sub(
+        "contact-sheet --scenes DIR [-output F] [--keep DIR]",
+        "runs every course command line of assignments 1 to 6 and tiles their images, labelled, into one PNG",
+    ),
+];
+
+/// The subcommands as a Markdown table, for the README.
+pub fn subcommand_table() -> String {
+    let mut out = String::from("| command | what it does |\n|---|---|\n");
+    for c in SUBCOMMANDS {
+        out += &format!("| `gridtrace {}` | {} |\n", c.usage.replace('|', "\\|"), c.help);
+    }
+    out
+}
 
 fn help() -> String {
     let mut s = String::from(USAGE);
@@ -47,9 +85,18 @@ fn help() -> String {
         let left = format!("-{} {}", f.name, f.values);
         s.push_str(&format!("  {left:<36} {}\n", f.help));
     }
-    s.push_str(SUBCOMMANDS);
+    s.push_str("\nsubcommands:\n");
+    for c in SUBCOMMANDS {
+        s.push_str(&format!("  gridtrace {}\n      {}\n", c.usage, c.help));
+    }
+    s.push_str(EXIT_CODES);
     s
 }
+
+const EXIT_CODES: &str = "
+exit codes: 0 success; 2 the user's error (a bad scene, flag or input file), nothing written;
+            1 any other failure (an output that could not be written, an internal error)
+";
 
 /// Runs the program with the arguments after the program name; returns the
 /// process exit code.
@@ -84,12 +131,7 @@ pub fn run(argv: &[String]) -> i32 {
         Err(e) => {
             let _ = std::io::stdout().flush();
             eprintln!("gridtrace: {e}");
-            exit_code(&e)
+            e.exit_code()
         }
     }
-}
-
-/// Every error the library reports is the user's to fix.
-fn exit_code(_e: &Error) -> i32 {
-    2
 }

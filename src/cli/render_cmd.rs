@@ -2,8 +2,8 @@
 //! trace, write, report.
 
 use super::args::{GridSpec, RenderArgs, parse_render_args};
-use crate::accel::grid::{NestPolicy, check_resolution};
-use crate::accel::{AccelKind, Built, Bvh, Grid, Linear, auto_kind};
+use crate::accel::grid::check_resolution;
+use crate::accel::{self, AccelKind, BuildOptions, Structure};
 use crate::error::{Error, Result};
 use crate::image::{check_output_path, write_image};
 use crate::render::visualize::{GridLook, render_grid};
@@ -127,26 +127,14 @@ pub fn resolve_accel(args: &RenderArgs) -> Result<AccelKind> {
     }
 }
 
-/// Builds the accelerator the flags ask for over the scene.
-pub fn build_accel(args: &RenderArgs, scene: &Scene) -> Result<Built> {
-    let mut kind = resolve_accel(args)?;
-    if kind == AccelKind::Auto {
-        kind = auto_kind(&scene.world);
-    }
-    Ok(match kind {
-        AccelKind::Linear | AccelKind::Auto => Built::Linear(Linear),
-        AccelKind::Bvh => Built::Bvh(Bvh::build(&scene.world)),
-        AccelKind::Grid | AccelKind::Nested => {
-            let size = args.grid.unwrap_or(GridSpec::Auto);
-            let policy = if kind == AccelKind::Nested {
-                NestPolicy::DEFAULT
-            } else {
-                NestPolicy::FLAT
-            };
-            let grid = Grid::build_nested(&scene.world, size, &policy)?;
-            Built::Grid(if args.mailbox { grid.with_mailbox() } else { grid })
-        }
-    })
+/// Builds the structure the flags ask for over the scene.
+pub fn build_accel(args: &RenderArgs, scene: &Scene) -> Result<Structure> {
+    let options = BuildOptions {
+        grid: args.grid.unwrap_or(GridSpec::Auto),
+        mailbox: args.mailbox,
+        ..BuildOptions::default()
+    };
+    accel::build(&scene.world, resolve_accel(args)?, &options)
 }
 
 pub fn run_render(job: &RenderJob) -> Result<()> {
@@ -178,12 +166,12 @@ pub fn run_render(job: &RenderJob) -> Result<()> {
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(a.threads.unwrap_or(0))
         .build()
-        .map_err(|e| Error::Invalid(format!("cannot start worker threads: {e}")))?;
+        .map_err(|e| Error::Internal(format!("cannot start worker threads: {e}")))?;
 
     let (width, height) = a.size;
     let start = Instant::now();
     let built = build_accel(a, &scene)?;
-    let tracer = Tracer::new(&scene, built.as_accel(), job.shading());
+    let tracer = Tracer::new(&scene, built.accel(), job.shading());
     let mode = if a.quiet {
         ProgressMode::Quiet
     } else {
@@ -223,7 +211,7 @@ pub fn run_render(job: &RenderJob) -> Result<()> {
             width,
             height,
             scene_bounds: scene.bounds(),
-            grid_cells: built.as_accel().grid_cells(),
+            grid_cells: built.accel().grid_cells(),
             elapsed,
             stats,
         };

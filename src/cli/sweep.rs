@@ -4,9 +4,11 @@
 //! CSV table and an SVG plot of time, intersections per ray and cells
 //! traversed per ray, marking the fastest.
 
-use super::args::{RenderArgs, normalize_flag, parse_render_args};
+use super::args::{RenderArgs, parse_render_args};
+use super::flags::FlagReader;
 use super::render_cmd::RenderJob;
-use crate::accel::grid::{Grid, grid_bounds};
+use crate::accel::grid::{GridSpec, grid_bounds};
+use crate::accel::{self, AccelKind, BuildOptions};
 use crate::error::{Error, Result};
 use crate::image::write_atomically;
 use crate::render::{Progress, ProgressMode, Scene, Tracer, render};
@@ -47,34 +49,17 @@ fn parse(words: &[String]) -> Result<SweepArgs> {
     let mut rest = Vec::new();
     let (mut from, mut to, mut repeat) = (1u32, 64u32, 3u32);
     let (mut csv, mut svg) = (PathBuf::from("sweep.csv"), PathBuf::from("sweep.svg"));
-    let mut i = 0;
-    while i < words.len() {
-        let value = |what: &str| {
-            words
-                .get(i + 1)
-                .cloned()
-                .ok_or_else(|| Error::Usage(format!("{} expects {what}", words[i])))
-        };
-        let number = |what: &str, lo: u32, hi: u32| -> Result<u32> {
-            let v = value(what)?;
-            v.parse::<u32>()
-                .ok()
-                .filter(|n| (lo..=hi).contains(n))
-                .ok_or_else(|| Error::Usage(format!("{} takes {what} from {lo} to {hi}, found `{v}`", words[i])))
-        };
-        match normalize_flag(&words[i]).as_deref() {
-            Some("from") => from = number("a resolution", 1, 1024)?,
-            Some("to") => to = number("a resolution", 1, 1024)?,
-            Some("repeat") => repeat = number("a count", 1, 100)?,
-            Some("csv") => csv = PathBuf::from(value("a .csv file")?),
-            Some("svg") => svg = PathBuf::from(value("an .svg file")?),
-            _ => {
-                rest.push(words[i].clone());
-                i += 1;
-                continue;
-            }
+    let mut flags = FlagReader::new(words);
+    while let Some((w, name)) = flags.next_word() {
+        match name.as_deref() {
+            Some("from") => from = flags.uint("a resolution", 1, 1024)?,
+            Some("to") => to = flags.uint("a resolution", 1, 1024)?,
+            Some("repeat") => repeat = flags.uint("a count", 1, 100)?,
+            Some("csv") => csv = flags.path("a .csv file")?,
+            Some("svg") => svg = flags.path("an .svg file")?,
+            // Everything else is the render's, values included.
+            _ => rest.push(w.to_string()),
         }
-        i += 2;
     }
     if from > to {
         return Err(Error::Usage(format!("--from {from} is above --to {to}")));
@@ -127,9 +112,13 @@ pub fn measure(scene: &Scene, job: &RenderJob, cells: [u32; 3], repeat: u32) -> 
     let mut best: Option<SweepRow> = None;
     for _ in 0..repeat {
         let t0 = Instant::now();
-        let grid = Grid::build(&scene.world, cells)?;
+        let options = BuildOptions {
+            grid: GridSpec::Cells(cells),
+            ..BuildOptions::default()
+        };
+        let grid = accel::build(&scene.world, AccelKind::Grid, &options)?;
         let build_ms = t0.elapsed().as_secs_f64() * 1e3;
-        let tracer = Tracer::new(scene, &grid, job.shading());
+        let tracer = Tracer::new(scene, grid.accel(), job.shading());
         let t1 = Instant::now();
         let (_, stats) = render(scene, &tracer, w, h, &progress);
         let render_ms = t1.elapsed().as_secs_f64() * 1e3;
@@ -142,7 +131,8 @@ pub fn measure(scene: &Scene, job: &RenderJob, cells: [u32; 3], repeat: u32) -> 
             render_ms,
             intersections_per_ray: stats.intersections as f64 / rays,
             cells_per_ray: stats.cells_traversed as f64 / rays,
-            references_per_primitive: grid.reference_count() as f64 / scene.world.bounded_prims().count().max(1) as f64,
+            references_per_primitive: grid.grid().map_or(0, |g| g.reference_count()) as f64
+                / scene.world.bounded_prims().count().max(1) as f64,
         };
         if best.as_ref().is_none_or(|b| row.total_ms() < b.total_ms()) {
             best = Some(row);
@@ -171,7 +161,7 @@ pub fn run_sweep(words: &[String]) -> Result<()> {
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(a.render.threads.unwrap_or(0))
         .build()
-        .map_err(|e| Error::Invalid(format!("cannot start worker threads: {e}")))?;
+        .map_err(|e| Error::Internal(format!("cannot start worker threads: {e}")))?;
     let mut rows = Vec::new();
     for r in resolution_steps(a.from, a.to) {
         for (shape, proportional) in [("cubic", false), ("proportional", true)] {

@@ -109,13 +109,13 @@ pub fn encode(format: ImageFormat, width: u32, height: u32, pixels: &[Vec3]) -> 
         ImageFormat::Png => {
             let img = image::RgbImage::from_raw(width, height, to_rgb8(pixels)).expect("buffer size matches");
             img.write_to(&mut std::io::Cursor::new(&mut out), image::ImageFormat::Png)
-                .map_err(|e| Error::Invalid(format!("PNG encoding failed: {e}")))?;
+                .map_err(|e| Error::Internal(format!("PNG encoding failed: {e}")))?;
         }
         ImageFormat::Exr => {
             let floats: Vec<f32> = pixels.iter().flat_map(|c| c.to_array()).collect();
             let img = image::Rgb32FImage::from_raw(width, height, floats).expect("buffer size matches");
             img.write_to(&mut std::io::Cursor::new(&mut out), image::ImageFormat::OpenExr)
-                .map_err(|e| Error::Invalid(format!("EXR encoding failed: {e}")))?;
+                .map_err(|e| Error::Internal(format!("EXR encoding failed: {e}")))?;
         }
     }
     Ok(out)
@@ -147,7 +147,7 @@ pub fn write_atomically(path: &Path, bytes: &[u8]) -> Result<()> {
     })();
     result.map_err(|e| {
         let _ = std::fs::remove_file(&tmp);
-        Error::file(path, e)
+        Error::write(path, e)
     })
 }
 

@@ -676,3 +676,197 @@ impl<'a> Parser<'a> {
         Ok(mesh)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn parse(text: &str) -> Result<SceneDesc> {
+        parse_scene_with_meshes(
+            text,
+            Path::new("t.txt"),
+            &[("tri.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n")],
+        )
+    }
+
+    fn err(text: &str) -> String {
+        parse(text).unwrap_err().to_string()
+    }
+
+    const ONE_MATERIAL: &str = "Materials { numMaterials 1 PhongMaterial { } }";
+
+    /// A scene with one material and `objects` in its group.
+    fn with_objects(n: usize, objects: &str) -> String {
+        format!("{ONE_MATERIAL} Group {{ numObjects {n} MaterialIndex 0 {objects} }}")
+    }
+
+    fn root(text: &str) -> Vec<ObjectDesc> {
+        match parse(text).unwrap().root {
+            Some(ObjectDesc::Group(children)) => children,
+            other => panic!("not a group: {other:?}"),
+        }
+    }
+
+    #[test]
+    fn cameras() {
+        let s = parse("OrthographicCamera { center 0 0 10 direction 0 0 -1 up 0 1 0 size 5 }").unwrap();
+        assert_eq!(
+            s.camera,
+            Some(CameraDesc::Orthographic {
+                center: Vec3::new(0.0, 0.0, 10.0),
+                direction: Vec3::new(0.0, 0.0, -1.0),
+                up: Vec3::Y,
+                size: 5.0
+            })
+        );
+        let s = parse("PerspectiveCamera { center 0 0 10 direction 0 0 -1 up 0 1 0 angle 30 }").unwrap();
+        assert!(
+            matches!(s.camera, Some(CameraDesc::Perspective { angle, .. }) if (angle - 30f32.to_radians()).abs() < 1e-6)
+        );
+        assert_eq!(
+            err("PerspectiveCamera { center 0 0 10 up 0 1 0 }"),
+            "t.txt:1:35: expected `direction`, found `up`"
+        );
+    }
+
+    #[test]
+    fn background_fields_in_any_order_with_defaults() {
+        const LIGHT: &str = "Lights { numLights 1 DirectionalLight { direction 0 -1 0 color 1 1 1 } }";
+        let s = parse(LIGHT).unwrap();
+        assert_eq!((s.background, s.ambient), (Vec3::splat(0.5), Vec3::ZERO));
+        let s = parse(&format!(
+            "{LIGHT} Background {{ ambientLight 0.1 0.2 0.3 color 1 0 0 }}"
+        ))
+        .unwrap();
+        assert_eq!((s.background, s.ambient), (Vec3::X, Vec3::new(0.1, 0.2, 0.3)));
+        // Without lights, a white ambient light, and a note saying so.
+        let s = parse("Background { ambientLight 0.1 0.2 0.3 }").unwrap();
+        assert_eq!(s.ambient, Vec3::ONE);
+        assert_eq!(s.warnings.len(), 1, "{:?}", s.warnings);
+        assert!(err("Background { colour 1 0 0 }").starts_with("t.txt:1:14: expected"));
+    }
+
+    #[test]
+    fn lights() {
+        let s = parse(
+            "Lights { numLights 2 DirectionalLight { direction 0 -1 0 color 1 1 1 } \
+             PointLight { position 1 2 3 color 1 0 0 attenuation 1 0.5 0.25 } }",
+        )
+        .unwrap();
+        assert_eq!(s.lights.len(), 2);
+        assert!(
+            matches!(s.lights[1], LightDesc::Point { attenuation, .. } if attenuation == Vec3::new(1.0, 0.5, 0.25))
+        );
+        let s = parse("Lights { numLights 1 PointLight { position 1 2 3 color 1 0 0 } }").unwrap();
+        assert!(matches!(s.lights[0], LightDesc::Point { attenuation, .. } if attenuation == Vec3::X));
+        assert!(err("Lights { numLights 2 DirectionalLight { direction 0 -1 0 color 1 1 1 } }").contains("t.txt:1:"));
+    }
+
+    #[test]
+    fn materials_and_textures() {
+        let s = parse(
+            "Materials { numMaterials 4 \
+             Material { diffuseColor 1 0 0 } \
+             PhongMaterial { exponent 20 specularColor 1 1 1 reflectiveColor 0.5 0.5 0.5 \
+                             transparentColor 0 0 0 indexOfRefraction 1.5 } \
+             Checkerboard { Transform { UniformScale 2 } materialIndex 0 materialIndex 1 } \
+             Marble { materialIndex 0 materialIndex 2 octaves 4 frequency 2 amplitude 3 } }",
+        )
+        .unwrap();
+        assert_eq!(s.materials.len(), 4);
+        assert!(matches!(s.materials[0], MaterialDesc::Phong(p) if p.diffuse == Vec3::X && p.exponent == 1.0));
+        assert!(matches!(s.materials[1], MaterialDesc::Phong(p) if p.index_of_refraction == 1.5 && p.exponent == 20.0));
+        assert!(
+            matches!(s.materials[2], MaterialDesc::Checkerboard { first: 0, second: 1, texture_from_world } if texture_from_world != Mat4::IDENTITY)
+        );
+        assert!(matches!(
+            s.materials[3],
+            MaterialDesc::Noise {
+                kind: NoiseKind::Marble,
+                first: 0,
+                second: 2,
+                octaves: 4,
+                ..
+            }
+        ));
+        // A texture names earlier materials only.
+        let e = err("Materials { numMaterials 1 Checkerboard { materialIndex 0 materialIndex 0 } }");
+        assert!(e.contains("must refer to an earlier material"), "{e}");
+        let e = err("Materials { numMaterials 2 Material { } Noise { materialIndex 0 materialIndex 0 octaves 99 } }");
+        assert!(e.contains("octaves must be between 0 and 32, found 99"), "{e}");
+    }
+
+    #[test]
+    fn primitives_capture_the_current_material() {
+        let text = "Materials { numMaterials 2 Material { } Material { } } \
+                    Group { numObjects 3 MaterialIndex 1 Sphere { center 0 0 0 radius 1 } \
+                    Group { numObjects 1 MaterialIndex 0 Plane { normal 0 1 0 offset -2 } } \
+                    Triangle { vertex0 0 0 0 vertex1 1 0 0 vertex2 0 1 0 } }";
+        let objects = root(text);
+        assert!(matches!(objects[0], ObjectDesc::Sphere { material: 1, radius, .. } if radius == 1.0));
+        assert!(
+            matches!(&objects[1], ObjectDesc::Group(g) if matches!(g[0], ObjectDesc::Plane { material: 0, offset, .. } if offset == -2.0))
+        );
+        // MaterialIndex is parser state: it outlives the group that set it.
+        assert!(matches!(objects[2], ObjectDesc::Triangle { material: 0, .. }));
+    }
+
+    #[test]
+    fn meshes_and_transforms() {
+        let objects = root(&with_objects(
+            2,
+            "TriangleMesh { obj_file tri.obj } Transform { Translate 1 0 0 Scale 2 2 2 Sphere { center 0 0 0 radius 1 } }",
+        ));
+        assert!(matches!(&objects[0], ObjectDesc::Mesh { mesh, material: 0 } if mesh.triangles.len() == 1));
+        let ObjectDesc::Transform { matrix, .. } = &objects[1] else {
+            panic!("{:?}", objects[1])
+        };
+        // The first op listed is applied last: scale, then move.
+        assert_eq!(matrix.transform_point3(Vec3::X), Vec3::new(3.0, 0.0, 0.0));
+        let objects = root(&with_objects(
+            1,
+            "Transform { Matrix { 1 0 0 5  0 1 0 0  0 0 1 0  0 0 0 1 } Rotate { 0 0 2 90 } Sphere { center 0 0 0 radius 1 } }",
+        ));
+        let ObjectDesc::Transform { matrix, .. } = &objects[0] else {
+            panic!()
+        };
+        // Row by row, composed like every other op; the axis normalised.
+        assert!((matrix.transform_point3(Vec3::X) - Vec3::new(5.0, 1.0, 0.0)).length() < 1e-6);
+    }
+
+    #[test]
+    fn located_errors() {
+        assert_eq!(
+            err("Lightz { }"),
+            "t.txt:1:1: expected OrthographicCamera, PerspectiveCamera, Background, Lights, Materials or Group, found `Lightz`"
+        );
+        assert_eq!(
+            err(&with_objects(1, "Sphere { center 0 0 0 radius }")),
+            format!(
+                "t.txt:1:{}: expected a number for radius, found `}}`",
+                ONE_MATERIAL.len() + 68
+            )
+        );
+        let e = err(&with_objects(2, "Sphere { center 0 0 0 radius 1 }"));
+        assert!(e.contains("numObjects is 2 but the group holds only 1 objects"), "{e}");
+        let e = err(&format!(
+            "{ONE_MATERIAL} Group {{ numObjects 1 MaterialIndex 1 Sphere {{ center 0 0 0 radius 1 }} }}"
+        ));
+        assert!(e.contains("MaterialIndex 1 is out of range"), "{e}");
+        let e =
+            err("Materials { numMaterials 1 Material { } } Group { numObjects 1 Sphere { center 0 0 0 radius 1 } }");
+        assert!(e.contains("Sphere has no material"), "{e}");
+        let e = err(&with_objects(1, "TriangleMesh { obj_file absent.obj }"));
+        assert!(e.contains("cannot find obj file `absent.obj`"), "{e}");
+        let e = err(&with_objects(1, "TriangleMesh { obj_file mesh.txt }"));
+        assert!(e.contains("expected an .obj file name"), "{e}");
+        let e = err(&with_objects(1, "Transform { Translate 1 0 0 }"));
+        assert!(e.contains("expected an object inside the Transform"), "{e}");
+        let e = err(&with_objects(
+            1,
+            "Transform { Skew 1 Sphere { center 0 0 0 radius 1 } }",
+        ));
+        assert!(e.contains("expected a transform operation or an object"), "{e}");
+        assert!(err("Group {").contains("t.txt:1:"), "the end of the file is located");
+    }
+}

@@ -7,10 +7,10 @@ use super::Wide;
 use super::layout::Node;
 use super::walk::walkable_together;
 use super::{Bvh, Nodes};
-use crate::accel::Accelerator;
 #[cfg(target_arch = "x86_64")]
 use crate::accel::simd::Avx2;
 use crate::accel::simd::{BoxTest, SlabRay, with_box_test};
+use crate::accel::{Accelerator, Segment};
 use crate::geometry::Ray;
 use crate::stats::RayStats;
 use crate::world::{Hit, World};
@@ -49,7 +49,7 @@ macro_rules! wide_traversals {
                     // SAFETY: the caller's promise (which includes AVX2 and
                     // FMA); the walk tests only nodes' boxes, 32-byte aligned.
                     let t = unsafe { Avx2::<_, FUSED>::new(t) };
-                    self.closest(nodes, world, ray, t, tmin, tmax, stats)
+                    self.closest(nodes, world, Segment { ray, tmin, tmax }, t, stats)
                 })
             }
 
@@ -80,7 +80,7 @@ macro_rules! wide_traversals {
                     // two rays' fused constants spill.
                     let t = unsafe { Avx2::<_, false>::new(t) };
                     let u = t.same_form(&sb);
-                    self.closest_pair(nodes, world, rays, [t, u], tmin, tmax, stats)
+                    self.closest_pair(nodes, world, segments(rays, tmin, tmax), [t, u], stats)
                 })
             }
 
@@ -100,7 +100,7 @@ macro_rules! wide_traversals {
                     // SAFETY: the caller's promise (which includes AVX2 and
                     // FMA); nodes' boxes only, 32-byte aligned.
                     let t = unsafe { Avx2::<_, true>::new(t) };
-                    self.any(nodes, world, ray, t, tmin, tmax, stats)
+                    self.any(nodes, world, Segment { ray, tmin, tmax }, t, stats)
                 })
             }
         }
@@ -149,8 +149,13 @@ impl Bvh {
         tmax: f32,
         stats: &mut RayStats,
     ) -> Option<Hit> {
-        with_box_test!(SlabRay::of(ray), tmin, |t| self
-            .closest(nodes, world, ray, t, tmin, tmax, stats))
+        with_box_test!(SlabRay::of(ray), tmin, |t| self.closest(
+            nodes,
+            world,
+            Segment { ray, tmin, tmax },
+            t,
+            stats
+        ))
     }
 
     #[inline(never)]
@@ -163,8 +168,13 @@ impl Bvh {
         tmax: f32,
         stats: &mut RayStats,
     ) -> bool {
-        with_box_test!(SlabRay::of(ray), tmin, |t| self
-            .any(nodes, world, ray, t, tmin, tmax, stats))
+        with_box_test!(SlabRay::of(ray), tmin, |t| self.any(
+            nodes,
+            world,
+            Segment { ray, tmin, tmax },
+            t,
+            stats
+        ))
     }
 }
 
@@ -219,7 +229,7 @@ impl Accelerator for Bvh {
             Nodes::Four(nodes) => match walkable_together(rays, tmin) {
                 Some([sa, sb]) => with_box_test!(sa, tmin[0], |t| {
                     let u = t.same_form(&sb);
-                    self.closest_pair(nodes, world, rays, [t, u], tmin, tmax, stats)
+                    self.closest_pair(nodes, world, segments(rays, tmin, tmax), [t, u], stats)
                 }),
                 None => [
                     self.intersect(world, rays[0], tmin[0], tmax[0], stats),
@@ -248,4 +258,14 @@ impl Accelerator for Bvh {
             Nodes::Eight(nodes, Wide::Avx512) => unsafe { self.occluded_avx512(nodes, world, ray, tmin, tmax, stats) },
         }
     }
+}
+
+/// Two rays' segments.
+#[inline(always)]
+fn segments<'r>(rays: [&'r Ray; 2], tmin: [f32; 2], tmax: [f32; 2]) -> [Segment<'r>; 2] {
+    [0, 1].map(|k| Segment {
+        ray: rays[k],
+        tmin: tmin[k],
+        tmax: tmax[k],
+    })
 }

@@ -18,6 +18,7 @@ mod layout;
 mod tests;
 mod walk;
 
+use crate::accel::Kernel;
 use crate::accel::simd::{Tri4, Tri8};
 use crate::world::{PrimRef, World};
 use layout::Node;
@@ -70,73 +71,42 @@ pub struct Bvh {
 const PREFETCH_ABOVE_BYTES: usize = 32 << 20;
 
 impl Bvh {
-    /// Builds 8-wide nodes where the CPU runs their AVX2 copy
-    /// ([`super::cpu_has_avx2_wide`]), 4-wide otherwise.
+    /// The copies of the walks a BVH offers, by node width: 8-wide for
+    /// AVX-512 and AVX2, 4-wide for SSE2 (and scalar off x86-64).
+    pub const KERNELS: [Kernel; 4] = [Kernel::Avx512, Kernel::Avx2, Kernel::Sse, Kernel::Scalar];
+
+    /// The copies this CPU runs, fastest first.
+    pub fn kernels() -> Vec<Kernel> {
+        Kernel::runnable(&Self::KERNELS)
+    }
+
+    /// Builds for the fastest copy of the walks this CPU runs.
     pub fn build(world: &World) -> Bvh {
+        Self::build_for(world, Self::kernels()[0])
+    }
+
+    /// Builds for the given copy of the walks (8-wide nodes for the AVX
+    /// copies, 4-wide otherwise).
+    ///
+    /// # Panics
+    /// If the CPU does not run `kernel` ([`Kernel::runs_here`]): the walks
+    /// would execute instructions it lacks.
+    pub fn build_for(world: &World, kernel: Kernel) -> Bvh {
+        assert!(
+            Self::kernels().contains(&kernel),
+            "this CPU does not run the BVH kernel {kernel}"
+        );
         #[cfg(target_arch = "x86_64")]
-        if super::cpu_has_avx2_wide() {
+        if let Kernel::Avx2 | Kernel::Avx512 = kernel {
             let (nodes, prims, tri4) = build::build_nodes::<8>(world);
             let tri8 = Tri8::pack(&tri4);
-            let wide = if super::cpu_has_avx512() {
+            let wide = if kernel == Kernel::Avx512 {
                 Wide::Avx512
             } else {
                 Wide::Avx2
             };
             return Self::assemble(Nodes::Eight(nodes, wide), prims, Vec::new(), tri8);
         }
-        Self::build_four_wide(world)
-    }
-
-    /// The same BVH traced by the AVX2 copy of the 8-wide traversals even
-    /// where the CPU has AVX-512 (tests compare the two); a 4-wide BVH
-    /// unchanged.
-    #[cfg_attr(not(target_arch = "x86_64"), allow(unused_mut))]
-    pub fn avx2_only(mut self) -> Bvh {
-        #[cfg(target_arch = "x86_64")]
-        if let Nodes::Eight(_, wide) = &mut self.nodes {
-            *wide = Wide::Avx2;
-        }
-        self
-    }
-
-    /// The copies of the walks this CPU can run, by the names
-    /// [`Bvh::kernel`] gives them; the one [`Bvh::build`] picks comes first.
-    /// Lets a user of `bench` set one copy against another on one machine.
-    pub fn kernels() -> Vec<&'static str> {
-        let mut names = Vec::new();
-        #[cfg(target_arch = "x86_64")]
-        {
-            if super::cpu_has_avx2_wide() {
-                if super::cpu_has_avx512() {
-                    names.push("avx512-8");
-                }
-                names.push("avx2-8");
-            }
-            names.push("sse-4");
-        }
-        #[cfg(not(target_arch = "x86_64"))]
-        names.push("scalar-4");
-        names
-    }
-
-    /// A BVH traced by the named copy of the walks (one of
-    /// [`Bvh::kernels`]), or `None` where this CPU cannot run it. Every copy
-    /// returns the same hits (the tests hold them to it); only speed differs.
-    pub fn build_for_kernel(world: &World, kernel: &str) -> Option<Bvh> {
-        if !Self::kernels().contains(&kernel) {
-            return None;
-        }
-        let bvh = match kernel {
-            "sse-4" | "scalar-4" => Self::build_four_wide(world),
-            "avx2-8" => Self::build(world).avx2_only(),
-            _ => Self::build(world),
-        };
-        debug_assert_eq!(bvh.kernel(), kernel);
-        Some(bvh)
-    }
-
-    /// Builds 4-wide nodes on any CPU (the baseline; tests compare both).
-    pub fn build_four_wide(world: &World) -> Bvh {
         let (nodes, prims, tri4) = build::build_nodes::<4>(world);
         Self::assemble(Nodes::Four(nodes), prims, tri4, Vec::new())
     }
@@ -153,18 +123,15 @@ impl Bvh {
         bvh
     }
 
-    /// Which traversal code runs: `sse-4` (4-wide nodes; `scalar-4` off
-    /// x86-64, where the box and triangle tests are the scalar ones),
-    /// `avx2-8` or `avx512-8` (8-wide nodes, the AVX2 copy or the AVX-512
-    /// one).
-    pub fn kernel(&self) -> &'static str {
+    /// Which copy of the walks runs.
+    pub fn kernel(&self) -> Kernel {
         match &self.nodes {
-            Nodes::Four(_) if cfg!(target_arch = "x86_64") => "sse-4",
-            Nodes::Four(_) => "scalar-4",
+            Nodes::Four(_) if cfg!(target_arch = "x86_64") => Kernel::Sse,
+            Nodes::Four(_) => Kernel::Scalar,
             #[cfg(target_arch = "x86_64")]
-            Nodes::Eight(_, Wide::Avx2) => "avx2-8",
+            Nodes::Eight(_, Wide::Avx2) => Kernel::Avx2,
             #[cfg(target_arch = "x86_64")]
-            Nodes::Eight(_, Wide::Avx512) => "avx512-8",
+            Nodes::Eight(_, Wide::Avx512) => Kernel::Avx512,
         }
     }
 

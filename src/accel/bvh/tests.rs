@@ -1,6 +1,7 @@
 use super::layout::{GENERIC_BIT, LEAF_BIT, NO_HINT, blocks, leaf_range};
 use super::*;
 use crate::accel::Accelerator;
+use crate::accel::Kernel;
 use crate::geometry::{Ray, Triangle};
 use crate::stats::RayStats;
 use glam::Vec3;
@@ -29,11 +30,7 @@ fn prefetching_walks_find_and_count_the_same() {
             Ray::new(o, d)
         })
         .collect();
-    for plain in [
-        Bvh::build(&world),
-        Bvh::build(&world).avx2_only(),
-        Bvh::build_four_wide(&world),
-    ] {
+    for plain in Bvh::kernels().into_iter().map(|k| Bvh::build_for(&world, k)) {
         assert!(!plain.prefetch_pushed, "a small structure does not prefetch");
         let mut fetching = plain.clone();
         fetching.prefetch_pushed = true;
@@ -129,15 +126,18 @@ fn every_kernel_this_cpu_runs_can_be_asked_for_by_name() {
     let hits_of = |bvh: &Bvh| crate::accel::test_hit_bits(bvh, &world, &rays);
     let reference = hits_of(&Bvh::build(&world));
     assert!(reference.iter().flatten().count() > 50, "the rays hit something");
-    for name in &names {
-        let bvh = Bvh::build_for_kernel(&world, name).expect("a copy this CPU runs");
-        assert_eq!(bvh.kernel(), *name);
-        assert_eq!(hits_of(&bvh), reference, "{name}");
+    for &kernel in &names {
+        let bvh = Bvh::build_for(&world, kernel);
+        assert_eq!(bvh.kernel(), kernel);
+        assert_eq!(hits_of(&bvh), reference, "{kernel}");
     }
-    for other in ["avx512-8", "avx2-8", "sse-4", "scalar-4", "neon-4", ""] {
-        if !names.contains(&other) {
-            assert!(Bvh::build_for_kernel(&world, other).is_none(), "{other}");
-        }
+    for other in Kernel::ALL {
+        let options = crate::accel::BuildOptions {
+            kernel: Some(other),
+            ..Default::default()
+        };
+        let built = crate::accel::build(&world, crate::accel::AccelKind::Bvh, &options);
+        assert_eq!(built.is_ok(), names.contains(&other), "{other}");
     }
 }
 

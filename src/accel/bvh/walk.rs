@@ -4,6 +4,7 @@
 
 use super::Bvh;
 use super::layout::{GENERIC_BIT, LEAF_BIT, NO_HINT, Node, blocks, leaf_range, node_at};
+use crate::accel::Segment;
 use crate::accel::simd::{BoxTest, Ray4, SlabRay, Tri4, Tri8, nearest_lane, origin_slack, widen};
 use crate::geometry::Ray;
 use crate::stats::RayStats;
@@ -143,21 +144,18 @@ impl Bvh {
         let _ = hint;
     }
 
-    /// Tests a leaf for a hit nearer than `*t_best`, updating it and `best`.
+    /// Tests a leaf for a hit nearer than `q.t_best`, updating `q`.
     #[inline(always)]
-    #[allow(clippy::too_many_arguments)]
-    fn leaf_closest<const W: usize>(
-        &self,
-        world: &World,
-        entry: u32,
-        ray: &Ray,
-        ray4: &Ray4,
-        tmin: f32,
-        t_best: &mut f32,
-        best: &mut Option<Hit>,
-        stats: &mut RayStats,
-    ) {
+    fn leaf_closest<const W: usize>(&self, world: &World, entry: u32, q: &mut LeafQuery, stats: &mut RayStats) {
         let (first, count) = leaf_range(entry);
+        let LeafQuery {
+            ray,
+            ray4,
+            tmin,
+            t_best,
+            best,
+        } = q;
+        let (ray, tmin) = (*ray, *tmin);
         #[cfg(target_arch = "x86_64")]
         if W == 8 && entry & GENERIC_BIT == 0 {
             stats.intersections += count as u64;
@@ -212,20 +210,19 @@ impl Bvh {
         }
     }
 
-    /// Whether a leaf has any hit in `(tmin, tmax)`.
+    /// Whether a leaf has any hit in the segment; `ray4` is its ray
+    /// splatted for the 4-wide blocks.
     #[inline(always)]
-    #[allow(clippy::too_many_arguments)]
     fn leaf_any<const W: usize>(
         &self,
         world: &World,
         entry: u32,
-        ray: &Ray,
+        seg: Segment,
         ray4: &Ray4,
-        tmin: f32,
-        tmax: f32,
         stats: &mut RayStats,
     ) -> bool {
         let (first, count) = leaf_range(entry);
+        let Segment { ray, tmin, tmax } = seg;
         #[cfg(target_arch = "x86_64")]
         if W == 8 && entry & GENERIC_BIT == 0 {
             // SAFETY: as in `leaf_closest`.
@@ -257,18 +254,15 @@ impl Bvh {
     /// nearest box hit without a stack round trip and pushes the others
     /// far to near (see [`ClosestWalk::step`]).
     #[inline(always)]
-    #[allow(clippy::too_many_arguments)]
     pub(super) fn closest<const W: usize, T: BoxTest<W>>(
         &self,
         nodes: &[Node<W>],
         world: &World,
-        ray: &Ray,
+        seg: Segment,
         boxes: T,
-        tmin: f32,
-        tmax: f32,
         stats: &mut RayStats,
     ) -> Option<Hit> {
-        let mut walk = ClosestWalk::new(world, ray, boxes, tmin, tmax, self.prefetch_pushed, stats);
+        let mut walk = ClosestWalk::new(world, seg, boxes, self.prefetch_pushed, stats);
         if !nodes.is_empty() {
             let mut stack = Stack::new();
             // A copy of the walk without the prefetches for structures
@@ -280,24 +274,21 @@ impl Bvh {
                 while walk.step::<false>(&mut stack, self, nodes, world, stats) {}
             }
         }
-        walk.best
+        walk.q.best
     }
 
     /// Any-hit traversal for one form of box test; order does not matter,
     /// so the first box hit is descended into and the rest pushed.
     #[inline(always)]
-    #[allow(clippy::too_many_arguments)]
     pub(super) fn any<const W: usize, T: BoxTest<W>>(
         &self,
         nodes: &[Node<W>],
         world: &World,
-        ray: &Ray,
+        seg: Segment,
         boxes: T,
-        tmin: f32,
-        tmax: f32,
         stats: &mut RayStats,
     ) -> bool {
-        if world.any_plane(ray, tmin, tmax, stats) {
+        if world.any_plane(seg.ray, seg.tmin, seg.tmax, stats) {
             return true;
         }
         if nodes.is_empty() {
@@ -305,27 +296,24 @@ impl Bvh {
         }
         // Two copies, as for the closest hit.
         if self.prefetch_pushed {
-            self.any_walk::<W, T, true>(nodes, world, ray, boxes, tmin, tmax, stats)
+            self.any_walk::<W, T, true>(nodes, world, seg, boxes, stats)
         } else {
-            self.any_walk::<W, T, false>(nodes, world, ray, boxes, tmin, tmax, stats)
+            self.any_walk::<W, T, false>(nodes, world, seg, boxes, stats)
         }
     }
 
     /// [`Bvh::any`]'s walk of a non-empty tree, prefetching where `FETCH`.
     #[inline(always)]
-    #[allow(clippy::too_many_arguments)]
     fn any_walk<const W: usize, T: BoxTest<W>, const FETCH: bool>(
         &self,
         nodes: &[Node<W>],
         world: &World,
-        ray: &Ray,
+        seg: Segment,
         boxes: T,
-        tmin: f32,
-        tmax: f32,
         stats: &mut RayStats,
     ) -> bool {
-        let ray4 = Ray4::new(ray);
-        let t_limit = widen(tmax, origin_slack(ray));
+        let ray4 = Ray4::new(seg.ray);
+        let (tmin, t_limit) = (seg.tmin, widen(seg.tmax, origin_slack(seg.ray)));
         // Until it stops, a shadow ray has no hit: it prefetches what it
         // pushes wherever the structure does (`FETCH`).
         let mut stack = Stack::<u32>::new();
@@ -351,7 +339,7 @@ impl Bvh {
                     }
                     continue;
                 }
-            } else if self.leaf_any::<W>(world, cur, ray, &ray4, tmin, tmax, stats) {
+            } else if self.leaf_any::<W>(world, cur, seg, &ray4, stats) {
                 return true;
             }
             match stack.pop() {
@@ -362,16 +350,23 @@ impl Bvh {
     }
 }
 
+/// A ray's closest-hit query as the leaves see it: the ray (also splatted
+/// for the 4-wide blocks), the start of its interval, and the nearest hit
+/// so far, whose distance ends the interval.
+struct LeafQuery<'r> {
+    ray: &'r Ray,
+    ray4: Ray4,
+    tmin: f32,
+    t_best: f32,
+    best: Option<Hit>,
+}
+
 /// One ray's closest-hit traversal, resumable: [`ClosestWalk::step`] does
 /// one node or leaf and leaves the next one in `cur`, so two rays can walk
 /// side by side, each one's node tests filling the other's waits.
 struct ClosestWalk<'r, const W: usize, T> {
-    ray: &'r Ray,
-    ray4: Ray4,
+    q: LeafQuery<'r>,
     boxes: T,
-    tmin: f32,
-    t_best: f32,
-    best: Option<Hit>,
     /// [`origin_slack`] of the ray once worked out, NaN before.
     slack: f32,
     cull: f32,
@@ -383,16 +378,19 @@ struct ClosestWalk<'r, const W: usize, T> {
 
 impl<'r, const W: usize, T: BoxTest<W>> ClosestWalk<'r, W, T> {
     #[inline(always)]
-    fn new(world: &World, ray: &'r Ray, boxes: T, tmin: f32, tmax: f32, prefetch: bool, stats: &mut RayStats) -> Self {
+    fn new(world: &World, seg: Segment<'r>, boxes: T, prefetch: bool, stats: &mut RayStats) -> Self {
+        let Segment { ray, tmin, tmax } = seg;
         let best = world.closest_plane(ray, tmin, tmax, stats);
         let t_best = best.map_or(tmax, |h| h.t);
         let mut walk = ClosestWalk {
-            ray,
-            ray4: Ray4::new(ray),
+            q: LeafQuery {
+                ray,
+                ray4: Ray4::new(ray),
+                tmin,
+                t_best,
+                best,
+            },
             boxes,
-            tmin,
-            t_best,
-            best,
             slack: f32::NAN,
             cull: t_best,
             cur: 0,
@@ -412,9 +410,9 @@ impl<'r, const W: usize, T: BoxTest<W>> ClosestWalk<'r, W, T> {
     #[inline(always)]
     fn widen_cull(&mut self) {
         if self.slack.is_nan() {
-            self.slack = origin_slack(self.ray);
+            self.slack = origin_slack(self.q.ray);
         }
-        self.cull = widen(self.t_best, self.slack);
+        self.cull = widen(self.q.t_best, self.slack);
     }
 
     /// Tests `cur` and moves on to the next node or leaf to test; false
@@ -434,7 +432,7 @@ impl<'r, const W: usize, T: BoxTest<W>> ClosestWalk<'r, W, T> {
         let cur = self.cur;
         if cur & LEAF_BIT == 0 {
             let node = node_at(nodes, cur);
-            let (dist, mut mask) = self.boxes.test(&node.boxes, self.tmin, self.cull);
+            let (dist, mut mask) = self.boxes.test(&node.boxes, self.q.tmin, self.cull);
             if mask != 0 {
                 let first = mask.trailing_zeros() as usize;
                 mask &= mask - 1;
@@ -489,18 +487,9 @@ impl<'r, const W: usize, T: BoxTest<W>> ClosestWalk<'r, W, T> {
                 return true;
             }
         } else {
-            let before = self.t_best;
-            bvh.leaf_closest::<W>(
-                world,
-                cur,
-                self.ray,
-                &self.ray4,
-                self.tmin,
-                &mut self.t_best,
-                &mut self.best,
-                stats,
-            );
-            if self.t_best != before {
+            let before = self.q.t_best;
+            bvh.leaf_closest::<W>(world, cur, &mut self.q, stats);
+            if self.q.t_best != before {
                 self.widen_cull();
                 self.fetch = false;
             }
@@ -521,24 +510,20 @@ impl Bvh {
     /// Two closest-hit walks interleaved step by step; each returns what
     /// [`Bvh::closest`] returns for its ray.
     #[inline(always)]
-    #[allow(clippy::too_many_arguments)]
     pub(super) fn closest_pair<const W: usize, T: BoxTest<W>>(
         &self,
         nodes: &[Node<W>],
         world: &World,
-        rays: [&Ray; 2],
+        segs: [Segment; 2],
         tests: [T; 2],
-        tmin: [f32; 2],
-        tmax: [f32; 2],
         stats: &mut RayStats,
     ) -> [Option<Hit>; 2] {
         // No prefetch: each walk's waits are already filled by the other's
-        // work (with it, eye rays in pairs ran 4 to 10% slower on the sphere
-        // and the terrain).
-        let mut a = ClosestWalk::new(world, rays[0], tests[0], tmin[0], tmax[0], false, stats);
-        let mut b = ClosestWalk::new(world, rays[1], tests[1], tmin[1], tmax[1], false, stats);
+        // work.
+        let mut a = ClosestWalk::new(world, segs[0], tests[0], false, stats);
+        let mut b = ClosestWalk::new(world, segs[1], tests[1], false, stats);
         if nodes.is_empty() {
-            return [a.best, b.best];
+            return [a.q.best, b.q.best];
         }
         let (mut stack_a, mut stack_b) = (Stack::new(), Stack::new());
         let (mut a_on, mut b_on) = (true, true);
@@ -552,7 +537,7 @@ impl Bvh {
         while b_on {
             b_on = b.step::<false>(&mut stack_b, self, nodes, world, stats);
         }
-        [a.best, b.best]
+        [a.q.best, b.q.best]
     }
 }
 

@@ -12,7 +12,7 @@
 //! disjoint primitives, and the walk looks only for hits nearer than the
 //! list's.
 
-use super::packed::{CellRay, pack_block};
+use super::packed::{CellQuery, CellRay, pack_block};
 use crate::accel::simd::Tri4;
 use crate::geometry::Aabb;
 use crate::stats::RayStats;
@@ -108,30 +108,22 @@ impl LargePrims {
             + std::mem::size_of_val(self.others.as_slice())
     }
 
-    /// The nearest hit nearer than `*t_best`, updating `t_best` and `best`.
-    pub fn closest(
-        &self,
-        world: &World,
-        r: &CellRay,
-        tmin: f32,
-        t_best: &mut f32,
-        best: &mut Option<Hit>,
-        stats: &mut RayStats,
-    ) {
+    /// The nearest hit nearer than `q.t`, updating `q`.
+    pub fn closest(&self, world: &World, q: &mut CellQuery, stats: &mut RayStats) {
         stats.intersections += self.lanes;
         for (block, ids) in self.blocks.iter().zip(&self.block_tris) {
-            if let Some((lane, t)) = block.nearest(&r.ray4, tmin, *t_best) {
-                *t_best = t;
-                *best = Some(Hit {
+            if let Some((lane, t)) = block.nearest(&q.ray.ray4, q.tmin, q.t) {
+                q.t = t;
+                q.best = Some(Hit {
                     t,
                     prim: PrimRef::new(Shape::Triangle, ids[lane] as usize),
                 });
             }
         }
         for &p in &self.others {
-            if let Some(t) = world.intersect_prim(p, r.ray, tmin, *t_best, stats) {
-                *t_best = t;
-                *best = Some(Hit { t, prim: p });
+            if let Some(t) = world.intersect_prim(p, q.ray.ray, q.tmin, q.t, stats) {
+                q.t = t;
+                q.best = Some(Hit { t, prim: p });
             }
         }
     }
@@ -219,10 +211,16 @@ mod tests {
         let (large, _, _) = LargePrims::split(&world, world.bounded_prims(), 16);
         let ray = crate::geometry::Ray::new(Vec3::new(0.0, 3.0, 0.0), Vec3::new(0.0, -1.0, 0.0));
         let r = CellRay::new(&ray, 0.0);
-        let (mut t, mut best, mut stats) = (f32::INFINITY, None, RayStats::default());
-        large.closest(&world, &r, 0.0, &mut t, &mut best, &mut stats);
-        assert_eq!(t, 3.0);
-        assert!(matches!(best, Some(Hit { prim, .. }) if prim.index() == 0 || prim.index() == 7));
+        let mut stats = RayStats::default();
+        let mut q = CellQuery {
+            ray: &r,
+            tmin: 0.0,
+            t: f32::INFINITY,
+            best: None,
+        };
+        large.closest(&world, &mut q, &mut stats);
+        assert_eq!(q.t, 3.0);
+        assert!(matches!(q.best, Some(Hit { prim, .. }) if prim.index() == 0 || prim.index() == 7));
         assert_eq!(stats.intersections, 4);
         assert!(!large.any(&world, &r, 0.0, 2.5, &mut stats));
         assert!(large.any(&world, &r, 0.0, 3.5, &mut stats));

@@ -30,11 +30,11 @@ mod walk;
 
 use large::LargePrims;
 pub use packed::NestPolicy;
-use packed::{CellRay, Level, WalkCode};
+use packed::{CellQuery, CellRay, Level, WalkCode, WalkCounts};
 
 pub use walk::{CellStep, GridGeometry, GridWalk};
 
-use super::Accelerator;
+use super::{Accelerator, Kernel};
 use crate::error::{Error, Result};
 use crate::geometry::overlap::{sphere_box_overlap, triangle_box_overlap};
 use crate::geometry::{Aabb, Ray};
@@ -289,55 +289,40 @@ impl Grid {
         self.large.len()
     }
 
-    /// The same grid walked by the baseline copy of the cell walks even
-    /// where the CPU runs the AVX-512 one (tests compare the two).
-    pub fn baseline_only(mut self) -> Self {
-        self.level.set_code(WalkCode::Baseline);
+    /// The copies of the cell walks a grid offers: the baseline, and the
+    /// same code compiled for AVX-512.
+    pub const KERNELS: [Kernel; 3] = [Kernel::Avx512, Kernel::Sse, Kernel::Scalar];
+
+    /// The copies this CPU runs, fastest first; a build picks the first.
+    pub fn kernels() -> Vec<Kernel> {
+        Kernel::runnable(&Self::KERNELS)
+    }
+
+    /// The grid walked by the given copy of the cell walks, child grids
+    /// included.
+    ///
+    /// # Panics
+    /// If the CPU does not run `kernel`.
+    pub fn with_kernel(mut self, kernel: Kernel) -> Self {
+        assert!(
+            Self::kernels().contains(&kernel),
+            "this CPU does not run the grid kernel {kernel}"
+        );
+        self.level.set_code(match kernel {
+            #[cfg(target_arch = "x86_64")]
+            Kernel::Avx512 => WalkCode::Avx512,
+            _ => WalkCode::Baseline,
+        });
         self
     }
 
-    /// The copies of the cell walks this CPU can run, by the names
-    /// [`Grid::kernel`] gives them; the one a build picks comes first.
-    pub fn kernels() -> Vec<&'static str> {
-        let mut names = Vec::new();
-        #[cfg(target_arch = "x86_64")]
-        {
-            if crate::accel::cpu_has_avx512() {
-                names.push("avx512");
-            }
-            names.push("sse");
-        }
-        #[cfg(not(target_arch = "x86_64"))]
-        names.push("scalar");
-        names
-    }
-
-    /// The grid walked by the named copy of the cell walks (one of
-    /// [`Grid::kernels`]), or `None` where this CPU cannot run it. Every
-    /// copy returns the same hits (the tests hold them to it).
-    pub fn for_kernel(self, kernel: &str) -> Option<Self> {
-        if !Self::kernels().contains(&kernel) {
-            return None;
-        }
-        // A build runs the first copy; the only other one is the baseline.
-        let grid = if kernel == self.kernel() {
-            self
-        } else {
-            self.baseline_only()
-        };
-        debug_assert_eq!(grid.kernel(), kernel);
-        Some(grid)
-    }
-
-    /// Which copy of the cell walks runs: `sse` (the baseline; `scalar`
-    /// off x86-64, whose box and triangle tests are the scalar ones) or
-    /// `avx512`.
-    pub fn kernel(&self) -> &'static str {
+    /// Which copy of the cell walks runs.
+    pub fn kernel(&self) -> Kernel {
         match self.level.code() {
-            WalkCode::Baseline if cfg!(target_arch = "x86_64") => "sse",
-            WalkCode::Baseline => "scalar",
+            WalkCode::Baseline if cfg!(target_arch = "x86_64") => Kernel::Sse,
+            WalkCode::Baseline => Kernel::Scalar,
             #[cfg(target_arch = "x86_64")]
-            WalkCode::Avx512 => "avx512",
+            WalkCode::Avx512 => Kernel::Avx512,
         }
     }
 
@@ -422,18 +407,22 @@ fn overlaps(world: &World, p: PrimRef, cell: &Aabb) -> bool {
 
 impl Grid {
     fn intersect_packed(&self, world: &World, ray: &Ray, tmin: f32, tmax: f32, stats: &mut RayStats) -> Option<Hit> {
-        let mut best = world.closest_plane(ray, tmin, tmax, stats);
-        let mut t_best = best.map_or(tmax, |h| h.t);
+        let best = world.closest_plane(ray, tmin, tmax, stats);
         let r = CellRay::new(ray, tmin);
+        let mut q = CellQuery {
+            ray: &r,
+            tmin,
+            t: best.map_or(tmax, |h| h.t),
+            best,
+        };
         if !self.large.is_empty() {
-            self.large.closest(world, &r, tmin, &mut t_best, &mut best, stats);
+            self.large.closest(world, &mut q, stats);
         }
-        let mut counts = [0u64; 2];
-        self.level
-            .closest(world, &r, tmin, &mut t_best, &mut best, &mut counts, stats);
-        stats.cells_traversed += counts[0];
-        stats.intersections += counts[1];
-        best
+        let mut counts = WalkCounts::default();
+        self.level.closest(world, &mut q, &mut counts, stats);
+        stats.cells_traversed += counts.cells;
+        stats.intersections += counts.tests;
+        q.best
     }
 
     fn occluded_packed(&self, world: &World, ray: &Ray, tmin: f32, tmax: f32, stats: &mut RayStats) -> bool {
@@ -444,10 +433,10 @@ impl Grid {
         if !self.large.is_empty() && self.large.any(world, &r, tmin, tmax, stats) {
             return true;
         }
-        let mut counts = [0u64; 2];
+        let mut counts = WalkCounts::default();
         let hit = self.level.any(world, &r, tmin, tmax, &mut counts, stats);
-        stats.cells_traversed += counts[0];
-        stats.intersections += counts[1];
+        stats.cells_traversed += counts.cells;
+        stats.intersections += counts.tests;
         hit
     }
 
@@ -456,7 +445,14 @@ impl Grid {
         let mut t_best = best.map_or(tmax, |h| h.t);
         if !self.large.is_empty() {
             let r = CellRay::new(ray, tmin);
-            self.large.closest(world, &r, tmin, &mut t_best, &mut best, stats);
+            let mut q = CellQuery {
+                ray: &r,
+                tmin,
+                t: t_best,
+                best,
+            };
+            self.large.closest(world, &mut q, stats);
+            (t_best, best) = (q.t, q.best);
         }
         self.in_mailbox(|mut mailbox| {
             self.geometry
@@ -609,15 +605,18 @@ mod tests {
         assert!(reference.iter().flatten().count() > 100, "the rays hit something");
         let names = Grid::kernels();
         assert_eq!(names[0], build().kernel());
-        for name in &names {
-            let grid = build().for_kernel(name).expect("a copy this CPU runs");
-            assert_eq!(grid.kernel(), *name);
-            assert_eq!(hits_of(&grid), reference, "{name}");
+        for &kernel in &names {
+            let grid = build().with_kernel(kernel);
+            assert_eq!(grid.kernel(), kernel);
+            assert_eq!(hits_of(&grid), reference, "{kernel}");
         }
-        for other in ["avx512", "sse", "scalar", "avx2-8", ""] {
-            if !names.contains(&other) {
-                assert!(build().for_kernel(other).is_none(), "{other}");
-            }
+        for other in Kernel::ALL {
+            let options = crate::accel::BuildOptions {
+                kernel: Some(other),
+                ..Default::default()
+            };
+            let built = crate::accel::build(&world, crate::accel::AccelKind::Nested, &options);
+            assert_eq!(built.is_ok(), names.contains(&other), "{other}");
         }
     }
 }

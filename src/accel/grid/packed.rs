@@ -48,6 +48,23 @@ pub struct CellRay<'a> {
     slack: f32,
 }
 
+/// One ray's closest-hit query through the cells: the ray, the start of
+/// its interval, and the nearest hit found so far, whose distance `t` ends
+/// the interval.
+pub struct CellQuery<'a> {
+    pub ray: &'a CellRay<'a>,
+    pub tmin: f32,
+    pub t: f32,
+    pub best: Option<Hit>,
+}
+
+/// What a walk through the cells counts: cells visited and primitive tests.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct WalkCounts {
+    pub cells: u64,
+    pub tests: u64,
+}
+
 /// [`CellRay::form`] of rays that take the general box test.
 const GENERAL_FORM: u8 = 8;
 
@@ -111,7 +128,7 @@ impl WalkCode {
     /// The fastest copy this CPU runs.
     fn detect() -> WalkCode {
         #[cfg(target_arch = "x86_64")]
-        if crate::accel::cpu_has_avx512() {
+        if crate::accel::kernel::cpu_has_avx512() {
             return WalkCode::Avx512;
         }
         WalkCode::Baseline
@@ -494,44 +511,23 @@ impl Level {
         }
     }
 
-    /// Nearest hit nearer than `*t_best` in this level, updating `t_best`
-    /// and `best`; `counts` gathers (cells visited, primitive tests).
-    #[allow(clippy::too_many_arguments)]
-    pub fn closest(
-        &self,
-        world: &World,
-        r: &CellRay,
-        tmin: f32,
-        t_best: &mut f32,
-        best: &mut Option<Hit>,
-        counts: &mut [u64; 2],
-        stats: &mut RayStats,
-    ) {
+    /// The nearest hit in this level nearer than `q.t`, updating `q`.
+    pub fn closest(&self, world: &World, q: &mut CellQuery, counts: &mut WalkCounts, stats: &mut RayStats) {
         #[cfg(target_arch = "x86_64")]
         if self.code == WalkCode::Avx512 {
             // SAFETY: a level runs this copy only where the CPU has its
             // features (`WalkCode::detect`, `set_code`).
-            return unsafe { self.closest_avx512(world, r, tmin, t_best, best, counts, stats) };
+            return unsafe { self.closest_avx512(world, q, counts, stats) };
         }
-        self.closest_walk::<false>(world, r, tmin, t_best, best, counts, stats);
+        self.closest_walk::<false>(world, q, counts, stats);
     }
 
     /// # Safety
     /// The CPU must have AVX2, AVX-512 F and AVX-512 VL.
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2,avx512f,avx512vl")]
-    #[allow(clippy::too_many_arguments)]
-    unsafe fn closest_avx512(
-        &self,
-        world: &World,
-        r: &CellRay,
-        tmin: f32,
-        t_best: &mut f32,
-        best: &mut Option<Hit>,
-        counts: &mut [u64; 2],
-        stats: &mut RayStats,
-    ) {
-        self.closest_walk::<true>(world, r, tmin, t_best, best, counts, stats);
+    unsafe fn closest_avx512(&self, world: &World, q: &mut CellQuery, counts: &mut WalkCounts, stats: &mut RayStats) {
+        self.closest_walk::<true>(world, q, counts, stats);
     }
 
     /// The walk [`Level::closest`] runs, inlined into each copy, closures
@@ -539,43 +535,36 @@ impl Level {
     /// compiled for the baseline). `PAIRS`: test blocks two at a time
     /// (only the AVX-512 copy; see [`Level::for_blocks_met`]).
     #[inline(always)]
-    #[allow(clippy::too_many_arguments)]
     fn closest_walk<const PAIRS: bool>(
         &self,
         world: &World,
-        r: &CellRay,
-        tmin: f32,
-        t_best: &mut f32,
-        best: &mut Option<Hit>,
-        counts: &mut [u64; 2],
+        q: &mut CellQuery,
+        counts: &mut WalkCounts,
         stats: &mut RayStats,
     ) {
-        // The walk's counters and best distance are locals, which stay in
-        // registers: through the references every cell read and wrote
-        // memory. A child level gets its own copy of the distance, so this
-        // one's address never escapes.
-        let (mut cells, mut tests) = (0u64, 0u64);
-        let mut t_near = *t_best;
+        // The cell count and the best distance are locals, which stay in
+        // registers over empty cells: through the references every cell
+        // read and wrote memory.
+        let mut cells = 0u64;
+        let mut t_near = q.t;
+        let (ray, inv_dir, tmin) = (q.ray.ray, q.ray.slab.inv_dir, q.tmin);
         self.geometry.walk_cells(
-            r.ray,
-            &r.slab.inv_dir,
+            ray,
+            &inv_dir,
             tmin,
-            *t_best,
+            t_near,
             #[inline(always)]
             |c, t_exit| {
                 cells += 1;
                 if self.is_occupied(c) {
                     // SAFETY: `PAIRS` only in the AVX-512 copy (`closest_avx512`).
-                    t_near = unsafe {
-                        self.closest_in_cell_out::<PAIRS>(world, r, tmin, c, t_near, best, counts, &mut tests, stats)
-                    };
+                    t_near = unsafe { self.closest_in_cell_out::<PAIRS>(world, q, c, t_near, counts, stats) };
                 }
                 t_near <= t_exit
             },
         );
-        *t_best = t_near;
-        counts[0] += cells;
-        counts[1] += tests;
+        q.t = t_near;
+        counts.cells += cells;
     }
 
     /// One occupied cell of [`Level::closest_walk`]: its nearest hit
@@ -601,42 +590,34 @@ impl Level {
     /// # Safety
     /// `PAIRS` only in the AVX-512 copy, where the CPU has its features.
     #[inline(always)]
-    #[allow(clippy::too_many_arguments)]
     unsafe fn closest_in_cell_out<const PAIRS: bool>(
         &self,
         world: &World,
-        r: &CellRay,
-        tmin: f32,
+        q: &mut CellQuery,
         c: usize,
         t_near: f32,
-        best: &mut Option<Hit>,
-        counts: &mut [u64; 2],
-        tests: &mut u64,
+        counts: &mut WalkCounts,
         stats: &mut RayStats,
     ) -> f32 {
         #[cfg(target_arch = "x86_64")]
         if PAIRS {
             // SAFETY: the caller's promise.
-            return unsafe { self.closest_in_cell_avx512(world, r, tmin, c, t_near, best, counts, tests, stats) };
+            return unsafe { self.closest_in_cell_avx512(world, q, c, t_near, counts, stats) };
         }
-        self.closest_in_cell_baseline(world, r, tmin, c, t_near, best, counts, tests, stats)
+        self.closest_in_cell_baseline(world, q, c, t_near, counts, stats)
     }
 
     #[inline(never)]
-    #[allow(clippy::too_many_arguments)]
     fn closest_in_cell_baseline(
         &self,
         world: &World,
-        r: &CellRay,
-        tmin: f32,
+        q: &mut CellQuery,
         c: usize,
         t_near: f32,
-        best: &mut Option<Hit>,
-        counts: &mut [u64; 2],
-        tests: &mut u64,
+        counts: &mut WalkCounts,
         stats: &mut RayStats,
     ) -> f32 {
-        self.closest_in_cell::<false>(world, r, tmin, c, t_near, best, counts, tests, stats)
+        self.closest_in_cell::<false>(world, q, c, t_near, counts, stats)
     }
 
     /// # Safety
@@ -644,45 +625,40 @@ impl Level {
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2,avx512f,avx512vl")]
     #[inline(never)]
-    #[allow(clippy::too_many_arguments)]
     unsafe fn closest_in_cell_avx512(
         &self,
         world: &World,
-        r: &CellRay,
-        tmin: f32,
+        q: &mut CellQuery,
         c: usize,
         t_near: f32,
-        best: &mut Option<Hit>,
-        counts: &mut [u64; 2],
-        tests: &mut u64,
+        counts: &mut WalkCounts,
         stats: &mut RayStats,
     ) -> f32 {
-        self.closest_in_cell::<true>(world, r, tmin, c, t_near, best, counts, tests, stats)
+        self.closest_in_cell::<true>(world, q, c, t_near, counts, stats)
     }
 
     /// The cell test of [`Level::closest_in_cell_out`]: the cell's child
     /// level, blocks and other primitives, for a hit nearer than `t_near`;
     /// returns the nearest distance, hit or not.
     #[inline(always)]
-    #[allow(clippy::too_many_arguments)]
     fn closest_in_cell<const PAIRS: bool>(
         &self,
         world: &World,
-        r: &CellRay,
-        tmin: f32,
+        q: &mut CellQuery,
         c: usize,
         mut t_near: f32,
-        best: &mut Option<Hit>,
-        counts: &mut [u64; 2],
-        tests: &mut u64,
+        counts: &mut WalkCounts,
         stats: &mut RayStats,
     ) -> f32 {
         let (here, next) = (self.cells[c], self.cells[c + 1]);
         if here.child != NO_CHILD {
-            let mut t_child = t_near;
-            self.children[here.child as usize].closest(world, r, tmin, &mut t_child, best, counts, stats);
-            t_near = t_child;
+            // The walk keeps its own bound in `t_near`; `q.t` is the
+            // child's to start from and leave its nearest in.
+            q.t = t_near;
+            self.children[here.child as usize].closest(world, q, counts, stats);
+            t_near = q.t;
         }
+        let (r, tmin, tests, best) = (q.ray, q.tmin, &mut counts.tests, &mut q.best);
         let end = next.block as usize;
         let t_cur = std::cell::Cell::new(t_near);
         let mut found = |b: usize, lane: usize, t: f32| {
@@ -739,7 +715,7 @@ impl Level {
         r: &CellRay,
         tmin: f32,
         tmax: f32,
-        counts: &mut [u64; 2],
+        counts: &mut WalkCounts,
         stats: &mut RayStats,
     ) -> bool {
         #[cfg(target_arch = "x86_64")]
@@ -760,7 +736,7 @@ impl Level {
         r: &CellRay,
         tmin: f32,
         tmax: f32,
-        counts: &mut [u64; 2],
+        counts: &mut WalkCounts,
         stats: &mut RayStats,
     ) -> bool {
         self.any_walk::<true>(world, r, tmin, tmax, counts, stats)
@@ -774,7 +750,7 @@ impl Level {
         r: &CellRay,
         tmin: f32,
         tmax: f32,
-        counts: &mut [u64; 2],
+        counts: &mut WalkCounts,
         stats: &mut RayStats,
     ) -> bool {
         // Local counters, as in `closest_walk`.
@@ -830,8 +806,8 @@ impl Level {
                 hit
             },
         );
-        counts[0] += cells;
-        counts[1] += tests;
+        counts.cells += cells;
+        counts.tests += tests;
         hit
     }
 }

@@ -118,17 +118,120 @@ pub struct CellStep {
     pub entered_normal: Vec3,
 }
 
-/// Marching state: current cell, the `t` of the next boundary on each axis,
-/// the `t` between boundaries, and the step direction.
-#[derive(Clone, Debug)]
-pub struct GridWalk {
-    cell: [i64; 3],
-    cells: [i64; 3],
-    step: [i64; 3],
-    t_next: [f32; 3],
-    t_delta: [f32; 3],
+/// The stepping core of every walk, [`GridWalk`]'s and the tracer's
+/// ([`GridGeometry::walk_cells`]): the current cell as a linear index, the
+/// steps left before each axis leaves the grid, the `t` of the next
+/// boundary on each axis and the `t` between boundaries. One field per axis
+/// rather than arrays indexed by axis, so that inlined into a loop the
+/// state stays in registers.
+#[derive(Clone, Copy, Debug)]
+struct Stepper {
+    index: usize,
+    left: (u32, u32, u32),
+    stride: (isize, isize, isize),
+    t_next: (f32, f32, f32),
+    t_delta: (f32, f32, f32),
+    /// Where the current cell's interval starts, and where the segment ends.
     t: f32,
     t_end: f32,
+}
+
+/// The boundary a walk crosses next: its distance, and the axis, as the two
+/// comparisons that chose it (ties go to the lowest axis).
+#[derive(Clone, Copy, Debug)]
+struct Crossing {
+    t: f32,
+    y_first: bool,
+    z_first: bool,
+}
+
+impl Crossing {
+    fn axis(self) -> usize {
+        if self.z_first {
+            2
+        } else if self.y_first {
+            1
+        } else {
+            0
+        }
+    }
+}
+
+impl Stepper {
+    /// The nearest boundary. Branching on the axis measured faster than
+    /// computing it and indexing arrays (the state then leaves the
+    /// registers).
+    #[inline(always)]
+    fn crossing(&self) -> Crossing {
+        let (tx, ty, tz) = self.t_next;
+        let y_first = ty < tx;
+        let xy = if y_first { ty } else { tx };
+        let z_first = tz < xy;
+        Crossing {
+            t: if z_first { tz } else { xy },
+            y_first,
+            z_first,
+        }
+    }
+
+    /// The current cell's exit distance, given its crossing.
+    #[inline(always)]
+    fn exit(&self, c: Crossing) -> f32 {
+        exit_clamp(c.t, self.t_end, self.t)
+    }
+
+    /// Steps across `c` into the next cell; false when that leaves the
+    /// segment or the grid.
+    #[inline(always)]
+    fn advance(&mut self, c: Crossing) -> bool {
+        if c.t >= self.t_end {
+            return false;
+        }
+        if c.z_first {
+            if self.left.2 == 0 {
+                return false;
+            }
+            self.left.2 -= 1;
+            self.index = self.index.wrapping_add_signed(self.stride.2);
+            self.t_next.2 += self.t_delta.2;
+        } else if c.y_first {
+            if self.left.1 == 0 {
+                return false;
+            }
+            self.left.1 -= 1;
+            self.index = self.index.wrapping_add_signed(self.stride.1);
+            self.t_next.1 += self.t_delta.1;
+        } else {
+            if self.left.0 == 0 {
+                return false;
+            }
+            self.left.0 -= 1;
+            self.index = self.index.wrapping_add_signed(self.stride.0);
+            self.t_next.0 += self.t_delta.0;
+        }
+        self.t = max_f(self.t, c.t);
+        true
+    }
+}
+
+/// Where a walk starts: the stepping state, the first cell, the step
+/// direction per axis, and (when asked for) the normal of the face the
+/// segment enters the grid through.
+struct Start {
+    stepper: Stepper,
+    cell: [u32; 3],
+    step: [i32; 3],
+    normal: Vec3,
+}
+
+/// The 3DDDA walk as an iterator of [`CellStep`]s (cells by their
+/// coordinates, with the face entered through): what `march`, the grid
+/// view and the tests read. It steps with the tracer's own core.
+#[derive(Clone, Debug)]
+pub struct GridWalk {
+    stepper: Stepper,
+    cell: [u32; 3],
+    step: [i32; 3],
     normal: Vec3,
     done: bool,
 }
@@ -141,85 +244,112 @@ fn axis_normal(axis: usize, sign: f32) -> Vec3 {
 
 impl GridWalk {
     pub fn new(g: &GridGeometry, ray: &Ray, tmin: f32, tmax: f32) -> Self {
-        Self::setup::<true>(g, ray, &ray.inverse_direction(), tmin, tmax)
+        match start::<true>(g, ray, &ray.inverse_direction(), tmin, tmax) {
+            Some(s) => GridWalk {
+                stepper: s.stepper,
+                cell: s.cell,
+                step: s.step,
+                normal: s.normal,
+                done: false,
+            },
+            None => GridWalk {
+                stepper: Stepper {
+                    index: 0,
+                    left: (0, 0, 0),
+                    stride: (0, 0, 0),
+                    t_next: (f32::INFINITY, f32::INFINITY, f32::INFINITY),
+                    t_delta: (f32::INFINITY, f32::INFINITY, f32::INFINITY),
+                    t: 0.0,
+                    t_end: 0.0,
+                },
+                cell: [0; 3],
+                step: [0; 3],
+                normal: Vec3::ZERO,
+                done: true,
+            },
+        }
     }
+}
 
-    /// The walk's starting state; the entered-face normal only when
-    /// `NORMAL` (the tracer's hot path does not need it).
-    #[inline(always)]
-    fn setup<const NORMAL: bool>(g: &GridGeometry, ray: &Ray, inv: &[f32; 3], tmin: f32, tmax: f32) -> Self {
-        let mut walk = GridWalk {
-            cell: [0; 3],
-            cells: g.cells.map(|n| n as i64),
-            step: [0; 3],
-            t_next: [f32::INFINITY; 3],
-            t_delta: [f32::INFINITY; 3],
-            t: 0.0,
-            t_end: 0.0,
-            normal: Vec3::ZERO,
-            done: true,
-        };
-        // One reciprocal per axis serves the clip, the first crossings and
-        // the steps.
-        let Some((t0, t1)) = g.bounds.clip_inverse(ray, inv, tmin, tmax) else {
-            return walk;
-        };
-        if t0.partial_cmp(&t1) == Some(std::cmp::Ordering::Greater) || t0.is_nan() || t0.is_infinite() {
-            return walk;
-        }
-        // Which face was crossed to enter: the axis with the latest slab
-        // entry. Compared among the axes rather than against t0, whose
-        // rounding differs; none if the segment starts inside the box.
-        if NORMAL {
-            let mut entry_axis = None;
-            let mut latest = f32::NEG_INFINITY;
-            for a in 0..3 {
-                let d = ray.direction[a];
-                if d != 0.0 {
-                    let face = if d > 0.0 { g.bounds.min[a] } else { g.bounds.max[a] };
-                    let t = (face - ray.origin[a]) / d;
-                    if t > latest {
-                        latest = t;
-                        entry_axis = Some(a);
-                    }
-                }
-            }
-            walk.normal = match entry_axis {
-                Some(a) if latest > tmin => axis_normal(a, -ray.direction[a].signum()),
-                _ => Vec3::ZERO,
-            };
-        }
-        // A start below the smallest normal f32 is taken as 0: the start
-        // point moves by less than a subnormal step times the direction,
-        // which no cell boundary can split (insertion grows every cell by
-        // far more), while a product with a subnormal costs x86 a microcode
-        // assist (over a hundred cycles, three per ray) where denormals are
-        // not flushed. The bench's open interval around Embree's `tnear =
-        // 0` starts at `next_down(0.0)`, a subnormal: a quarter of a bunny
-        // bounce ray's time went there.
-        let t_start = if t0.abs() < f32::MIN_POSITIVE { 0.0 } else { t0 };
-        let start = g.cell_of(ray.at(t_start));
-        #[allow(clippy::needless_range_loop)] // four arrays share the axis index
+/// The walk's starting state, or `None` when the segment misses the grid;
+/// the entered-face normal only when `NORMAL` (the tracer's hot path does
+/// not need it).
+#[inline(always)]
+fn start<const NORMAL: bool>(g: &GridGeometry, ray: &Ray, inv: &[f32; 3], tmin: f32, tmax: f32) -> Option<Start> {
+    // One reciprocal per axis serves the clip, the first crossings and
+    // the steps.
+    let (t0, t1) = g.bounds.clip_inverse(ray, inv, tmin, tmax)?;
+    if t0.partial_cmp(&t1) == Some(std::cmp::Ordering::Greater) || t0.is_nan() || t0.is_infinite() {
+        return None;
+    }
+    // Which face was crossed to enter: the axis with the latest slab
+    // entry. Compared among the axes rather than against t0, whose
+    // rounding differs; none if the segment starts inside the box.
+    let mut normal = Vec3::ZERO;
+    if NORMAL {
+        let mut entry_axis = None;
+        let mut latest = f32::NEG_INFINITY;
         for a in 0..3 {
             let d = ray.direction[a];
-            walk.cell[a] = start[a] as i64;
-            if d > 0.0 {
-                walk.step[a] = 1;
-                let boundary = g.bounds.min[a] + (start[a] + 1) as f32 * g.cell_size[a];
-                walk.t_next[a] = (boundary - ray.origin[a]) * inv[a];
-                walk.t_delta[a] = g.cell_size[a] * inv[a];
-            } else if d < 0.0 {
-                walk.step[a] = -1;
-                let boundary = g.bounds.min[a] + start[a] as f32 * g.cell_size[a];
-                walk.t_next[a] = (boundary - ray.origin[a]) * inv[a];
-                walk.t_delta[a] = -g.cell_size[a] * inv[a];
+            if d != 0.0 {
+                let face = if d > 0.0 { g.bounds.min[a] } else { g.bounds.max[a] };
+                let t = (face - ray.origin[a]) / d;
+                if t > latest {
+                    latest = t;
+                    entry_axis = Some(a);
+                }
             }
         }
-        walk.t = t0;
-        walk.t_end = t1;
-        walk.done = false;
-        walk
+        if let Some(a) = entry_axis
+            && latest > tmin
+        {
+            normal = axis_normal(a, -ray.direction[a].signum());
+        }
     }
+    // A start below the smallest normal f32 is taken as 0: the start
+    // point moves by less than a subnormal step times the direction,
+    // which no cell boundary can split (insertion grows every cell by far
+    // more), while a product with a subnormal costs x86 a microcode assist
+    // (over a hundred cycles) where denormals are not flushed.
+    let t_start = if t0.abs() < f32::MIN_POSITIVE { 0.0 } else { t0 };
+    let cell = g.cell_of(ray.at(t_start));
+    let mut step = [0i32; 3];
+    let mut t_next = [f32::INFINITY; 3];
+    let mut t_delta = [f32::INFINITY; 3];
+    let mut left = [0u32; 3];
+    for a in 0..3 {
+        let d = ray.direction[a];
+        if d > 0.0 {
+            step[a] = 1;
+            let boundary = g.bounds.min[a] + (cell[a] + 1) as f32 * g.cell_size[a];
+            t_next[a] = (boundary - ray.origin[a]) * inv[a];
+            t_delta[a] = g.cell_size[a] * inv[a];
+            left[a] = g.cells[a] - 1 - cell[a];
+        } else if d < 0.0 {
+            step[a] = -1;
+            let boundary = g.bounds.min[a] + cell[a] as f32 * g.cell_size[a];
+            t_next[a] = (boundary - ray.origin[a]) * inv[a];
+            t_delta[a] = -g.cell_size[a] * inv[a];
+            left[a] = cell[a];
+        }
+    }
+    let [nx, ny, _] = g.cells.map(|n| n as isize);
+    let stride = [1, nx, nx * ny];
+    let stride = |a: usize| stride[a] * step[a] as isize;
+    Some(Start {
+        stepper: Stepper {
+            index: g.linear(cell),
+            left: (left[0], left[1], left[2]),
+            stride: (stride(0), stride(1), stride(2)),
+            t_next: (t_next[0], t_next[1], t_next[2]),
+            t_delta: (t_delta[0], t_delta[1], t_delta[2]),
+            t: t0,
+            t_end: t1,
+        },
+        cell,
+        step,
+        normal,
+    })
 }
 
 impl Iterator for GridWalk {
@@ -230,31 +360,19 @@ impl Iterator for GridWalk {
         if self.done {
             return None;
         }
-        // Nearest boundary; ties go to the lowest axis.
-        let mut axis = 0;
-        if self.t_next[1] < self.t_next[axis] {
-            axis = 1;
-        }
-        if self.t_next[2] < self.t_next[axis] {
-            axis = 2;
-        }
-        let crossing = self.t_next[axis];
+        let c = self.stepper.crossing();
         let item = CellStep {
-            cell: [self.cell[0] as u32, self.cell[1] as u32, self.cell[2] as u32],
-            t_enter: self.t,
-            t_exit: exit_clamp(crossing, self.t_end, self.t),
+            cell: self.cell,
+            t_enter: self.stepper.t,
+            t_exit: self.stepper.exit(c),
             entered_normal: self.normal,
         };
-        if crossing >= self.t_end {
-            self.done = true;
-        } else {
-            self.cell[axis] += self.step[axis];
-            if self.cell[axis] < 0 || self.cell[axis] >= self.cells[axis] {
-                self.done = true;
-            }
-            self.t = max_f(self.t, crossing);
-            self.t_next[axis] += self.t_delta[axis];
+        if self.stepper.advance(c) {
+            let axis = c.axis();
+            self.cell[axis] = self.cell[axis].wrapping_add_signed(self.step[axis]);
             self.normal = axis_normal(axis, -(self.step[axis] as f32));
+        } else {
+            self.done = true;
         }
         Some(item)
     }
@@ -262,13 +380,9 @@ impl Iterator for GridWalk {
 
 impl GridGeometry {
     /// The walk the tracer runs: calls `visit(linear cell index, t_exit)`
-    /// for the same cells in the same order with the same exit distances as
-    /// [`GridWalk`] (it starts from the same state and makes the same
-    /// comparisons and additions), until `visit` returns `true` or the walk
-    /// ends. The state lives in locals, one set per axis, so a step is a
-    /// few register operations: the cell is tracked by its linear index and
-    /// the steps left before each axis leaves the grid, and no normals are
-    /// made.
+    /// for each cell [`GridWalk`] yields, in the same order with the same
+    /// exit distances (both step with one core), until `visit` returns
+    /// `true` or the walk ends. No normals or cell coordinates are made.
     ///
     /// `inv_dir` is [`Ray::inverse_direction`], made once per ray for every
     /// level a nested grid walks.
@@ -281,58 +395,14 @@ impl GridGeometry {
         tmax: f32,
         mut visit: impl FnMut(usize, f32) -> bool,
     ) {
-        let w = GridWalk::setup::<false>(self, ray, inv_dir, tmin, tmax);
-        if w.done {
+        let Some(Start { mut stepper, .. }) = start::<false>(self, ray, inv_dir, tmin, tmax) else {
             return;
-        }
-        let [nx, ny, _] = self.cells.map(|n| n as isize);
-        let unit = [1, nx, nx * ny];
-        let stride = |a: usize| unit[a] * w.step[a] as isize;
-        let left = |a: usize| match w.step[a] {
-            1 => (w.cells[a] - 1 - w.cell[a]) as u32,
-            -1 => w.cell[a] as u32,
-            _ => 0,
         };
-        let (sx, sy, sz) = (stride(0), stride(1), stride(2));
-        let (mut lx, mut ly, mut lz) = (left(0), left(1), left(2));
-        let [mut tx, mut ty, mut tz] = w.t_next;
-        let [dx, dy, dz] = w.t_delta;
-        let (mut t, t_end) = (w.t, w.t_end);
-        let mut index = self.linear(w.cell.map(|c| c as u32));
         loop {
-            // Nearest boundary; ties go to the lowest axis (as GridWalk).
-            // Branching on the axis measured faster than computing it and
-            // indexing arrays (the state then leaves the registers).
-            let y_first = ty < tx;
-            let xy = if y_first { ty } else { tx };
-            let z_first = tz < xy;
-            let crossing = if z_first { tz } else { xy };
-            if visit(index, exit_clamp(crossing, t_end, t)) || crossing >= t_end {
+            let c = stepper.crossing();
+            if visit(stepper.index, stepper.exit(c)) || !stepper.advance(c) {
                 return;
             }
-            if z_first {
-                if lz == 0 {
-                    return;
-                }
-                lz -= 1;
-                index = index.wrapping_add_signed(sz);
-                tz += dz;
-            } else if y_first {
-                if ly == 0 {
-                    return;
-                }
-                ly -= 1;
-                index = index.wrapping_add_signed(sy);
-                ty += dy;
-            } else {
-                if lx == 0 {
-                    return;
-                }
-                lx -= 1;
-                index = index.wrapping_add_signed(sx);
-                tx += dx;
-            }
-            t = max_f(t, crossing);
         }
     }
 }

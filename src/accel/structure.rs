@@ -1,0 +1,227 @@
+//! The one place a structure is built by name: [`build`] takes the kind
+//! a user asks for (`-accel`) and its options, and returns the structure
+//! with its name, kernel and size. The renderer, `bench`, `sweep` and the
+//! tests all build through it.
+
+use super::grid::{GridSpec, NestPolicy};
+use super::{Accelerator, Bvh, Grid, Kernel, Linear};
+use crate::error::{Error, Result};
+use crate::world::World;
+
+/// The accelerators a user can ask for by name (`-accel`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum AccelKind {
+    Linear,
+    Grid,
+    /// The grid with child grids in crowded cells.
+    Nested,
+    Bvh,
+    /// Chosen from the scene by [`auto_kind`].
+    Auto,
+}
+
+impl std::str::FromStr for AccelKind {
+    type Err = String;
+    fn from_str(s: &str) -> std::result::Result<Self, String> {
+        match s {
+            "linear" | "none" | "brute" => Ok(AccelKind::Linear),
+            "grid" => Ok(AccelKind::Grid),
+            "nested" => Ok(AccelKind::Nested),
+            "bvh" => Ok(AccelKind::Bvh),
+            "auto" => Ok(AccelKind::Auto),
+            _ => Err(format!(
+                "unknown accelerator `{s}`: use linear, grid, nested, bvh or auto"
+            )),
+        }
+    }
+}
+
+/// Primitive count below which testing everything beats any structure.
+pub const AUTO_LINEAR_BELOW: usize = 8;
+
+/// The rule behind `-accel auto`: brute force for a handful of primitives,
+/// the BVH otherwise (it matched or beat the best uniform grid on every
+/// scene measured; see the README).
+pub fn auto_kind(world: &World) -> AccelKind {
+    if world.bounded_prims().count() < AUTO_LINEAR_BELOW {
+        AccelKind::Linear
+    } else {
+        AccelKind::Bvh
+    }
+}
+
+/// How to build a structure beyond its kind.
+#[derive(Clone, Debug, PartialEq)]
+pub struct BuildOptions {
+    /// A grid's resolution (the top level's, for a nested grid).
+    pub grid: GridSpec,
+    /// A nested grid's rule for child grids; `None`: [`NestPolicy::DEFAULT`].
+    pub nesting: Option<NestPolicy>,
+    /// A grid's cells tested through a per-thread mailbox (each primitive
+    /// once per ray) instead of packed blocks.
+    pub mailbox: bool,
+    /// The copy of the walks to run; `None`: the fastest this CPU runs.
+    pub kernel: Option<Kernel>,
+}
+
+impl Default for BuildOptions {
+    fn default() -> Self {
+        BuildOptions {
+            grid: GridSpec::Auto,
+            nesting: None,
+            mailbox: false,
+            kernel: None,
+        }
+    }
+}
+
+impl AccelKind {
+    /// The copies of the walks this CPU runs for the kind, fastest first
+    /// (none for brute force, which has one).
+    pub fn kernels(self) -> Vec<Kernel> {
+        match self {
+            AccelKind::Linear => Vec::new(),
+            AccelKind::Grid | AccelKind::Nested => Grid::kernels(),
+            AccelKind::Bvh | AccelKind::Auto => Bvh::kernels(),
+        }
+    }
+
+    /// The name a user writes for it (`-accel NAME`).
+    pub fn name(self) -> &'static str {
+        match self {
+            AccelKind::Linear => "linear",
+            AccelKind::Grid => "grid",
+            AccelKind::Nested => "nested",
+            AccelKind::Bvh => "bvh",
+            AccelKind::Auto => "auto",
+        }
+    }
+}
+
+/// A built structure of any kind (one per render, so the variants' sizes
+/// do not matter).
+#[allow(clippy::large_enum_variant)]
+enum Built {
+    Linear(Linear),
+    Grid(Grid),
+    Bvh(Bvh),
+}
+
+/// What [`build`] returns: the structure and what it is.
+pub struct Structure {
+    built: Built,
+    kind: AccelKind,
+}
+
+impl Structure {
+    pub fn accel(&self) -> &dyn Accelerator {
+        match &self.built {
+            Built::Linear(a) => a,
+            Built::Grid(a) => a,
+            Built::Bvh(a) => a,
+        }
+    }
+
+    pub fn grid(&self) -> Option<&Grid> {
+        match &self.built {
+            Built::Grid(g) => Some(g),
+            _ => None,
+        }
+    }
+
+    pub fn bvh(&self) -> Option<&Bvh> {
+        match &self.built {
+            Built::Bvh(b) => Some(b),
+            _ => None,
+        }
+    }
+
+    /// The kind built (`auto` resolved): a nested grid that needed no
+    /// child grids is still `nested`.
+    pub fn kind(&self) -> AccelKind {
+        self.kind
+    }
+
+    /// The kind's name, as `-accel` spells it.
+    pub fn name(&self) -> &'static str {
+        self.kind.name()
+    }
+
+    /// The copy of the walks that runs; `None` for brute force.
+    pub fn kernel(&self) -> Option<Kernel> {
+        match &self.built {
+            Built::Linear(_) => None,
+            Built::Grid(g) => Some(g.kernel()),
+            Built::Bvh(b) => Some(b.kernel()),
+        }
+    }
+
+    /// Bytes of the structure itself, without the scene.
+    pub fn memory_bytes(&self) -> usize {
+        match &self.built {
+            Built::Linear(_) => 0,
+            Built::Grid(g) => g.memory_bytes(),
+            Built::Bvh(b) => b.memory_bytes(),
+        }
+    }
+}
+
+/// The kernel named `name` for structures of `kind` (`auto` meaning the
+/// BVH), if this CPU runs it; otherwise a usage error that lists the ones
+/// it runs.
+pub fn parse_kernel(kind: AccelKind, name: &str) -> Result<Kernel> {
+    let runs = kind.kernels();
+    if runs.is_empty() {
+        return Err(Error::Usage(format!(
+            "--kernel picks a BVH's or a grid's traversal code; --accel {} has one",
+            kind.name()
+        )));
+    }
+    match name.parse::<Kernel>() {
+        Ok(k) if runs.contains(&k) => Ok(k),
+        _ => {
+            let names: Vec<&str> = runs.iter().map(|k| k.name()).collect();
+            let what = match kind {
+                AccelKind::Grid | AccelKind::Nested => "grid",
+                _ => "BVH",
+            };
+            Err(Error::Usage(format!(
+                "--kernel: this CPU runs the {what} kernels {}, found `{name}`",
+                names.join(", ")
+            )))
+        }
+    }
+}
+
+/// Builds the structure of `kind` over the world. A kernel this CPU does
+/// not run for that kind, or a kernel for brute force, is a usage error.
+pub fn build(world: &World, kind: AccelKind, options: &BuildOptions) -> Result<Structure> {
+    let kind = if kind == AccelKind::Auto {
+        auto_kind(world)
+    } else {
+        kind
+    };
+    if let Some(k) = options.kernel {
+        parse_kernel(kind, k.name())?;
+    }
+    let built = match kind {
+        AccelKind::Linear | AccelKind::Auto => Built::Linear(Linear),
+        AccelKind::Bvh => Built::Bvh(match options.kernel {
+            Some(k) => Bvh::build_for(world, k),
+            None => Bvh::build(world),
+        }),
+        AccelKind::Grid | AccelKind::Nested => {
+            let policy = match (kind, &options.nesting) {
+                (AccelKind::Nested, Some(p)) => *p,
+                (AccelKind::Nested, None) => NestPolicy::DEFAULT,
+                _ => NestPolicy::FLAT,
+            };
+            let mut grid = Grid::build_nested(world, options.grid, &policy)?;
+            if let Some(k) = options.kernel {
+                grid = grid.with_kernel(k);
+            }
+            Built::Grid(if options.mailbox { grid.with_mailbox() } else { grid })
+        }
+    };
+    Ok(Structure { built, kind })
+}
