@@ -7,7 +7,7 @@
 //! not hold (its second level reaches about 6 MiB), so each step waits on
 //! a page walk as well as on the line. With 2 MiB pages the whole
 //! structure fits in the TLB. Where the system's setting is `madvise`
-//! (this machine's: `/sys/kernel/mm/transparent_hugepage/enabled`) nothing
+//! (a common default; see `/sys/kernel/mm/transparent_hugepage/enabled`) nothing
 //! gets huge pages unless it asks, so without this Embree's trees sit in
 //! huge pages and ours do not.
 //!

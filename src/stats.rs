@@ -1,4 +1,4 @@
-//! Ray-tracing statistics as the course defines them (FORMAT.md §11).
+//! Ray-tracing statistics as the course defines them (docs/scene-format.md, "Statistics").
 //!
 //! Counters are plain integers owned by one thread (one per render tile) and
 //! merged once at the end: no atomics in the hot loop, and the totals do not

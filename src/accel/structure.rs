@@ -41,7 +41,7 @@ pub const AUTO_LINEAR_BELOW: usize = 8;
 
 /// The rule behind `-accel auto`: brute force for a handful of primitives,
 /// the BVH otherwise (it matched or beat the best uniform grid on every
-/// scene measured; see the README).
+/// scene measured; see bench/RESULTS.md).
 pub fn auto_kind(world: &World) -> AccelKind {
     if world.bounded_prims().count() < AUTO_LINEAR_BELOW {
         AccelKind::Linear

@@ -220,8 +220,8 @@ fn trace_pass(world: &World, accel: &dyn Accelerator, rays: &[BenchRay], query: 
                     continue;
                 }
                 // `slot_ray`'s ray and interval, written out: through the
-                // call, this loop traced slower in two interleaved runs
-                // (bunny primary 5-7%; code placement, same work).
+                // call the loop was placed worse and traced slower, for the
+                // same work.
                 let ray = Ray::new(r.origin, r.direction);
                 let (t0, t1) = (r.tnear.next_down(), r.tfar.next_up());
                 *o = match query {
@@ -254,8 +254,8 @@ fn slot_ray(r: &BenchRay) -> (Ray, f32, f32) {
 /// [`trace_pass`] for closest hits, consecutive valid slots two at a time
 /// through [`Accelerator::intersect_pair`], as the renderer traces its eye
 /// rays (the same hits; a structure may walk the two side by side). Its own
-/// function: folded into `trace_pass` behind a flag, the one-ray loop ran
-/// 5-8% slower (same instructions in the tracer; interleaved best-of).
+/// function: folded into `trace_pass` behind a flag, it slowed the one-ray
+/// loop down, though the tracer ran the same instructions.
 fn trace_pass_pairs(world: &World, accel: &dyn Accelerator, rays: &[BenchRay], out: &mut [f32]) -> RayStats {
     let t_of = |h: Option<crate::world::Hit>| h.map_or(f32::INFINITY, |h| h.t);
     out.par_chunks_mut(CHUNK)

@@ -114,8 +114,8 @@ impl Aabb {
                 std::mem::swap(&mut ta, &mut tb);
             }
             // Plain compares (one maxss/minss each): with d != 0 and finite
-            // inputs no NaN arises, and f32::max's NaN rules cost
-            // instructions on the grid's per-ray path.
+            // inputs no NaN arises, and f32::max's NaN rules would only add
+            // work to the grid's per-ray path.
             t0 = if ta > t0 { ta } else { t0 };
             t1 = if tb < t1 { tb } else { t1 };
             if t0 > t1 {

@@ -13,9 +13,7 @@ use glam::{Vec3, Vec3A};
 /// match one of the caller's stores (a `Vec3` is written as 8 and 4 bytes;
 /// the setup read 8 bytes across two of them) cannot take its data from
 /// the store buffer: it waits for the stores to reach the cache, at the
-/// head of the ray's chain. On the Zen 3 rays that miss the bunny's box
-/// traced 12 to 22% faster this way, BVH eye rays about 4% ("What moved
-/// it", session 18).
+/// head of the ray's chain.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Ray {
     pub origin: Vec3A,

@@ -1,4 +1,4 @@
-//! Orthographic and perspective cameras (FORMAT.md §3, §15.1).
+//! Orthographic and perspective cameras (docs/scene-format.md, "The top level").
 
 use crate::geometry::Ray;
 use crate::scene::CameraDesc;

@@ -1,4 +1,4 @@
-//! Directional and point lights (FORMAT.md §5, §15.8).
+//! Directional and point lights (docs/scene-format.md, "Lights").
 
 use crate::scene::LightDesc;
 use glam::Vec3;

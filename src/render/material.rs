@@ -1,4 +1,4 @@
-//! Phong materials and solid textures (FORMAT.md §6, §15.6).
+//! Phong materials and solid textures (docs/scene-format.md, "Materials").
 //!
 //! A texture blends two earlier materials with a weight `w` in [0, 1] that
 //! depends on the hit point: the result is `w * first + (1 - w) * second`.

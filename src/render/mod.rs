@@ -181,7 +181,7 @@ pub fn render(scene: &Scene, tracer: &Tracer, width: u32, height: u32, progress:
     // Eye rays two pixels at a time when they leave the same point in
     // nearly the same direction, so a structure can walk them side by side;
     // an orthographic camera's go one by one (a pair call for rays a
-    // structure cannot walk together costs 5-10% more than two calls). A
+    // structure cannot walk together costs more than two calls). A
     // pairing camera's odd pixel out is found as a pair finds each of its
     // rays, so no ray's statistics depend on its row's width.
     let paired = scene.camera.rays_share_origin();

@@ -1,5 +1,5 @@
 //! The recursive tracer: local Phong shading with shadows, then reflection
-//! and refraction (FORMAT.md §15.2–15.5).
+//! and refraction (docs/scene-format.md, "Shading").
 
 use super::light::illuminate;
 use super::material::Materials;
@@ -152,7 +152,7 @@ impl Tracer<'_> {
             }
             let n_dot_l = n.dot(lit.to_light);
             // Both terms are gated on the light being in front of the
-            // surface (the course's OpenGL default; FORMAT.md §15.3 (b)).
+            // surface (the course's OpenGL default).
             if n_dot_l > 0.0 {
                 color += lit.color * surface.diffuse * n_dot_l;
                 let h = (lit.to_light + view).normalize_or_zero();

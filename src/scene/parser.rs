@@ -1,4 +1,4 @@
-//! Recursive-descent parser for the 6.837 scene format (FORMAT.md §1–8).
+//! Recursive-descent parser for the 6.837 scene format (docs/scene-format.md).
 //!
 //! ```text
 //! Materials { numMaterials 1  PhongMaterial { diffuseColor 1 0 0 } }

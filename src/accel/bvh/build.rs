@@ -19,10 +19,9 @@ pub(super) const TRAVERSAL_COST: f32 = 1.0;
 pub(super) const MAX_DEPTH: usize = 60;
 
 /// A primitive during the build: its box as two SIMD rows, so that a union
-/// is one min and one max. (The rows' fourth lanes hold copies of the
-/// third, as `Vec3A` keeps them; packing the primitive there instead made
-/// them denormal floats, and the arithmetic on them took the slow path: the
-/// build ran three times slower with fewer instructions.)
+/// is one min and one max. The rows' fourth lanes hold copies of the
+/// third, as `Vec3A` keeps them: a primitive index packed there would be a
+/// denormal float, which sends the arithmetic down the CPU's slow path.
 #[derive(Clone, Copy)]
 pub(super) struct Item {
     lo: Vec3A,

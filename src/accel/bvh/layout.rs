@@ -18,8 +18,7 @@ pub(super) const GENERIC_BIT: u32 = 1 << 30;
 /// The child words come first, in the cache line of the first box row, so
 /// the line they need is already on its way when the box test tells which
 /// child to read: behind the boxes they had a line of their own, fetched
-/// only after the test, one more cache miss on each step down a large tree
-/// (terrain bounce rays 14% slower).
+/// only after the test, one more cache miss on each step down a large tree.
 ///
 /// The leaf hints take what was padding, so the size stays two and four
 /// lines: the end of an 8-wide node's fourth line, and the end of a 4-wide
@@ -84,9 +83,8 @@ pub(super) fn leaf_range(e: u32) -> (usize, usize) {
 
 /// Node `index` of a walk, unchecked: every index a walk reads is the root
 /// (0, in a non-empty array) or a child word the build wrote, which
-/// [`collapse`] only writes as the index of a node it pushed. The bounds
-/// check was two instructions at every node test, about 2% of a bounce
-/// ray's.
+/// [`collapse`] only writes as the index of a node it pushed, so the
+/// bounds check at every node test would never fail.
 #[inline(always)]
 pub(super) fn node_at<const W: usize>(nodes: &[Node<W>], index: u32) -> &Node<W> {
     debug_assert!((index as usize) < nodes.len(), "node {index} of {}", nodes.len());

@@ -63,11 +63,9 @@ pub struct Bvh {
 }
 
 /// Structures larger than this (a last-level cache, about) prefetch what
-/// their walks push. On the 1M-triangle terrain (100 MB) bounce rays, which
-/// wait on memory at each step down, ran 3.5 to 7% faster with it (any-hit
-/// queries of the same rays 8 to 13%, of the sphere's 5 to 10%); on the
-/// 70k-triangle bunny (7 MB, in cache) bounce rays ran 1.5% slower, its
-/// prefetches only extra work.
+/// their walks push: incoherent rays through a large tree wait on memory
+/// at each step down, while in a tree that fits the cache the prefetches
+/// are only extra work.
 const PREFETCH_ABOVE_BYTES: usize = 32 << 20;
 
 impl Bvh {

@@ -15,12 +15,8 @@ use crate::world::{Hit, World};
 const STACK: usize = 1024;
 
 /// How much of a child's own leaves a step into it asks for: two 8-wide
-/// records (four 4-wide blocks). On the 1M-triangle terrain (interleaved
-/// runs, one thread, medians) bounce rays ran 0.7 to 5% faster with it
-/// (the more, the busier the machine's memory), shadow queries of the same
-/// rays 7 to 10%, primary rays 2.7%; 8 and 16 lines did no better, and
-/// asking for the pushed children's leaves too, or going on after the
-/// first hit, did not pay.
+/// records (four 4-wide blocks): the leaves a step into a child most
+/// often tests next, which on a large tree are not yet in the cache.
 const LEAF_HINT_BYTES: usize = 12 * 64;
 
 /// The traversal stack: fixed size, on the machine stack, never
@@ -164,10 +160,8 @@ impl Bvh {
             let (record, lanes) = self.leaf_record(first, count);
             // The ray opaque here too, so the test broadcasts it from
             // memory in the leaf rather than LLVM splatting it once per
-            // ray onto the stack (fourteen instructions of every ray's
-            // setup, for seven reloads a leaf that a broadcast does as
-            // cheaply): bunny bounce rays 741 -> 736 instructions, a ray
-            // missing the box 231 -> 220.
+            // ray onto the stack: most rays test few leaves, and every ray
+            // would pay for the splat.
             let (t, mask) = unsafe { record.intersect_avx(std::hint::black_box(ray), tmin, *t_best) };
             if let Some((lane, t)) = nearest_lane(&t, mask & lanes) {
                 *t_best = t;
@@ -193,13 +187,10 @@ impl Bvh {
             // Opaque to the optimiser: without it LLVM hoists the per-ray
             // parts of the sphere and ellipsoid tests (the direction's
             // length, the ray splatted for the transform) out of the walk
-            // and keeps them on the stack, about 24 instructions more per
-            // ray even on a mesh, which has no such leaf (bunny bounce rays
-            // 820 -> 785 instructions in the kernel). A function of its own
-            // did the same for the setup but cost the loop more: the call
-            // clobbers every vector register. The world likewise: without
-            // it the loads of its shape arrays were hoisted and spilled
-            // (bunny bounce rays 754 -> 741 instructions).
+            // and keeps them on the stack, which every ray pays for even on
+            // a mesh with no such leaf. A function of its own would clobber
+            // every vector register at the call. The world likewise, whose
+            // shape arrays' loads would be hoisted and spilled.
             let (ray, world) = std::hint::black_box((ray, world));
             for &p in &self.prims[4 * first..4 * first + count] {
                 if let Some(t) = world.intersect_prim(p, ray, tmin, *t_best, stats) {
@@ -267,7 +258,7 @@ impl Bvh {
             let mut stack = Stack::new();
             // A copy of the walk without the prefetches for structures
             // that do not ask for them, so those pay no check for it at
-            // every step down (bunny bounce rays 2% slower with the checks).
+            // every step down.
             if self.prefetch_pushed {
                 while walk.step::<true>(&mut stack, self, nodes, world, stats) {}
             } else {
@@ -406,7 +397,7 @@ impl<'r, const W: usize, T: BoxTest<W>> ClosestWalk<'r, W, T> {
     /// [`origin_slack`], which is worked out the first time it is needed:
     /// an unbounded ray with no hit never needs it (`widen` leaves an
     /// infinite distance infinite), and most bounce rays hit nothing, so
-    /// they skip its division and maxima (about 20 instructions a ray).
+    /// they skip its division and maxima.
     #[inline(always)]
     fn widen_cull(&mut self) {
         if self.slack.is_nan() {
@@ -418,8 +409,7 @@ impl<'r, const W: usize, T: BoxTest<W>> ClosestWalk<'r, W, T> {
     /// Tests `cur` and moves on to the next node or leaf to test; false
     /// when the walk is over. `stack` is this walk's own (entries: a node
     /// index, or a leaf word, with the entry distance); it is kept out of
-    /// the walk so the walk's few words stay in registers (inside, the
-    /// single-ray traversal ran 9% more instructions).
+    /// the walk so the walk's few words stay in registers.
     #[inline(always)]
     fn step<const FETCH: bool>(
         &mut self,
@@ -545,9 +535,8 @@ impl Bvh {
 /// side: the same origin (eye rays of a pinhole camera), both taking the
 /// octant test, in the same octant. Rays from different points (bounces)
 /// walk different parts of the tree, and side by side their branches
-/// predict worse than one at a time (bunny and sphere bounce rays 10-25%
-/// slower when every same-octant pair was walked together), so they go
-/// one by one; the origin is compared first, before any reciprocal.
+/// predict worse than one at a time, so they go one by one; the origin is
+/// compared first, before any reciprocal.
 #[inline(always)]
 pub(super) fn walkable_together(rays: [&Ray; 2], tmin: [f32; 2]) -> Option<[SlabRay; 2]> {
     if rays[0].origin != rays[1].origin {

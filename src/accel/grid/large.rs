@@ -210,10 +210,9 @@ mod tests {
         let world = room();
         let (large, _, _) = LargePrims::split(&world, world.bounded_prims(), 16);
         let ray = crate::geometry::Ray::new(Vec3::new(0.0, 3.0, 0.0), Vec3::new(0.0, -1.0, 0.0));
-        let r = CellRay::new(&ray, 0.0);
         let mut stats = RayStats::default();
         let mut q = CellQuery {
-            ray: &r,
+            ray: CellRay::new(&ray, 0.0),
             tmin: 0.0,
             t: f32::INFINITY,
             best: None,
@@ -222,7 +221,7 @@ mod tests {
         assert_eq!(q.t, 3.0);
         assert!(matches!(q.best, Some(Hit { prim, .. }) if prim.index() == 0 || prim.index() == 7));
         assert_eq!(stats.intersections, 4);
-        assert!(!large.any(&world, &r, 0.0, 2.5, &mut stats));
-        assert!(large.any(&world, &r, 0.0, 3.5, &mut stats));
+        assert!(!large.any(&world, &q.ray, 0.0, 2.5, &mut stats));
+        assert!(large.any(&world, &q.ray, 0.0, 3.5, &mut stats));
     }
 }

@@ -49,15 +49,14 @@ pub const MAX_CELLS: u64 = 64 << 20;
 /// Largest resolution `-grid auto` picks along one axis.
 const AUTO_MAX_AXIS: u32 = 512;
 /// Cells per primitive `-grid auto` aims for. With block boxes a crowded
-/// cell costs little more than its boxes, so the fastest grids moved from
-/// about one cell per triangle to a quarter (the README's sweep): fewer
-/// steps per ray, fewer mispredicted ones, a smaller cell table.
+/// cell costs little more than its boxes, so the fastest grids have about
+/// a quarter cell per triangle rather than one (see `gridtrace sweep`):
+/// fewer steps per ray, fewer mispredicted ones, a smaller cell table.
 pub const AUTO_CELLS_PER_PRIM: f32 = 0.25;
 /// Small scenes get at least this many cells (but no more than
 /// [`AUTO_SMALL_CELLS_PER_PRIM`] per primitive): a few hundred cells cost
-/// nothing to build, and a quarter cell per primitive leaves a scene of a
-/// hundred triangles a 3x2x3 grid (the faceted gem ran 1.5 times slower
-/// than at 8x6x8).
+/// nothing to build, and a quarter cell per primitive would leave a scene
+/// of a hundred triangles a 3x2x3 grid, too coarse to pay.
 const AUTO_MIN_CELLS: f32 = 512.0;
 const AUTO_SMALL_CELLS_PER_PRIM: f32 = 4.0;
 
@@ -408,9 +407,8 @@ fn overlaps(world: &World, p: PrimRef, cell: &Aabb) -> bool {
 impl Grid {
     fn intersect_packed(&self, world: &World, ray: &Ray, tmin: f32, tmax: f32, stats: &mut RayStats) -> Option<Hit> {
         let best = world.closest_plane(ray, tmin, tmax, stats);
-        let r = CellRay::new(ray, tmin);
         let mut q = CellQuery {
-            ray: &r,
+            ray: CellRay::new(ray, tmin),
             tmin,
             t: best.map_or(tmax, |h| h.t),
             best,
@@ -444,9 +442,8 @@ impl Grid {
         let mut best = world.closest_plane(ray, tmin, tmax, stats);
         let mut t_best = best.map_or(tmax, |h| h.t);
         if !self.large.is_empty() {
-            let r = CellRay::new(ray, tmin);
             let mut q = CellQuery {
-                ray: &r,
+                ray: CellRay::new(ray, tmin),
                 tmin,
                 t: t_best,
                 best,

@@ -50,9 +50,11 @@ pub struct CellRay<'a> {
 
 /// One ray's closest-hit query through the cells: the ray, the start of
 /// its interval, and the nearest hit found so far, whose distance `t` ends
-/// the interval.
+/// the interval. The ray is held by value: behind a reference loaded from
+/// the query, LLVM could not tell that the hit's stores leave the ray's
+/// splatted lanes alone, and reloaded them for every block.
 pub struct CellQuery<'a> {
-    pub ray: &'a CellRay<'a>,
+    pub ray: CellRay<'a>,
     pub tmin: f32,
     pub t: f32,
     pub best: Option<Hit>,
@@ -89,9 +91,8 @@ impl<'a> CellRay<'a> {
     ///
     /// The fixed-octant test is chosen here, per group of boxes, rather
     /// than by compiling the whole walk once per octant as the BVH does:
-    /// nine copies of the walk measured 10% slower on bounce rays (whose
-    /// octants vary from ray to ray), and this branch goes the same way for
-    /// the whole ray.
+    /// nine copies of the walk cost more in code than they save, and this
+    /// branch goes the same way for the whole ray.
     #[inline(always)]
     fn meets(&self, b: &Boxes4, tmin: f32, tmax: f32) -> u32 {
         macro_rules! octant {
@@ -115,11 +116,7 @@ pub enum WalkCode {
     Baseline,
     /// The same code compiled for AVX-512 F and VL, chosen where the CPU
     /// has it: the same SSE arithmetic in VEX and EVEX encoding, so the
-    /// same bits. Five interleaved comparisons, one thread: bunny bounce
-    /// rays 10 to 19% faster, sphere bounce 4 to 8%, terrain bounce -7 to
-    /// +3% (noise), primary rays mostly 1 to 8% slower. A copy for AVX2
-    /// alone moved the same way, so it is the encoding and the schedule,
-    /// not the 32 registers; why primary rays lose is not known.
+    /// same bits, and it tests two blocks of a cell as one 8-lane test.
     #[cfg(target_arch = "x86_64")]
     Avx512,
 }
@@ -166,8 +163,9 @@ impl NestPolicy {
         large_prims: 0,
     };
 
-    /// What `-accel nested` builds (see the README for the measurements
-    /// behind the numbers).
+    /// What `-accel nested` builds: a child only for a cell crowded enough
+    /// that its walk pays for itself, two levels at most, and the floors
+    /// and walls of a room kept out of the cells.
     pub const DEFAULT: NestPolicy = NestPolicy {
         max_depth: 2,
         threshold: 256,
@@ -338,7 +336,7 @@ impl Level {
             let tris = here.iter().take_while(|p| p.shape() == Shape::Triangle).count();
             // Blocks take the triangles in insertion (mesh) order, which in
             // real meshes keeps neighbours together: their boxes are tight
-            // (sorting them along a Morton curve measured no fewer tests).
+            // (sorting them along a Morton curve gives no fewer tests).
             let boxed = tris.div_ceil(4) >= BOXED_BLOCKS;
             for (i, chunk) in here[..tris].chunks(4).enumerate() {
                 let (block, ids) = pack_block(world, chunk);
@@ -575,17 +573,9 @@ impl Level {
     /// into it, LLVM kept the walk's crossing distances on the stack, and
     /// each step over an empty cell loaded them back and stored the one it
     /// advanced. Now a step over an empty cell touches no stack, and only
-    /// an occupied cell pays for the call (its spills around it). Same
-    /// hits, sums of t and counts. Interleaved on the Zen 3, one thread,
-    /// change over the code before (best / median, then with the change
-    /// run first): primary rays terrain 1.05 / 1.05 and 1.06 / 1.06,
-    /// sphere 1.09 / 1.10 and 1.07 / 1.07, bunny 1.07 / 1.17 and 1.03 /
-    /// 1.05; bounce rays terrain 1.10 / 1.10 and 1.17 / 1.07, sphere 1.11
-    /// / 1.11 and 1.11 / 1.11, bunny 1.01 / 0.98; the nested grid on the
-    /// stadium 1.04 (primary) and 1.14 (bounce). 2.3% fewer instructions
-    /// on the 512x512 terrain eye rays (callgrind: 1,484M to 1,451M). The
-    /// any-hit walk, which stops at its first hit, kept its inlined test:
-    /// the same change there measured 0.95 to 1.08, noise.
+    /// an occupied cell pays for the call (its spills around it). The
+    /// any-hit walk, which stops at its first hit, keeps its test inlined:
+    /// there the call did not pay.
     ///
     /// # Safety
     /// `PAIRS` only in the AVX-512 copy, where the CPU has its features.
@@ -658,7 +648,7 @@ impl Level {
             self.children[here.child as usize].closest(world, q, counts, stats);
             t_near = q.t;
         }
-        let (r, tmin, tests, best) = (q.ray, q.tmin, &mut counts.tests, &mut q.best);
+        let (r, tmin, tests, best) = (&q.ray, q.tmin, &mut counts.tests, &mut q.best);
         let end = next.block as usize;
         let t_cur = std::cell::Cell::new(t_near);
         let mut found = |b: usize, lane: usize, t: f32| {

@@ -49,8 +49,8 @@
 //! One exception: the 8-wide octant test of the single-ray walks is
 //! *fused* ([`Avx2`] with `FUSED`, where the CPU has FMA): one fused
 //! multiply-add per face against `origin * |inv|` made once per ray and
-//! rounded past the exact product (see `OctantRay::near_offset`), four
-//! cycles off each node test's chain (bounce rays 2 to 4% faster). Its
+//! rounded past the exact product (see `OctantRay::near_offset`), which
+//! shortens the dependent chain of every node test. Its
 //! entries differ from the two-step form's by roundings; it is held bit
 //! for bit to its own scalar reference (`octant_fused_scalar`, with
 //! `f32::mul_add`) and, like the octant form, must accept every box the
@@ -71,10 +71,9 @@ use glam::{Vec3, Vec3A};
 /// 16-byte aligned, as the SSE test's loads need. The AVX test's aligned
 /// loads need 32 for 8-wide rows, which a node gives them (its boxes sit at
 /// byte 32 of a 64-byte aligned node) and [`Aligned`] gives a box set of its
-/// own; [`Avx2::new`] asks for it. (Unaligned loads cost bounce rays 4.5%:
-/// LLVM then folds each row into more than one instruction. A type aligned
-/// to 32 would leave no room for a 4-wide node's leaf hints in its two
-/// lines.)
+/// own; [`Avx2::new`] asks for it. (With unaligned loads LLVM cannot fold
+/// a row into the arithmetic as one operand. A type aligned to 32 would
+/// leave no room for a 4-wide node's leaf hints in its two lines.)
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[repr(C, align(16))]
 pub struct Boxes<const W: usize> {
@@ -138,8 +137,8 @@ pub struct SlabRay {
 impl SlabRay {
     #[inline(always)]
     pub fn new(origin: Vec3, dir: Vec3) -> Self {
-        // Three lanes at once: the per-ray setup is a tenth of a missing
-        // ray's instructions.
+        // Three lanes at once: for a ray that misses the scene this setup
+        // is much of its work.
         let zero = Vec3A::from(dir).cmpeq(Vec3A::ZERO);
         let inv = Vec3A::from_array(crate::geometry::reciprocal(dir));
         let inv_far = inv * FAR_SCALE;

@@ -178,8 +178,7 @@ impl Tri4 {
 /// of record `k`, so a leaf of up to eight triangles starting on an even
 /// block is one record, and a leaf of up to four one half of one. Each row
 /// is one aligned 32-byte load, which the arithmetic takes as its operand;
-/// two blocks side by side took a load and an insert per row, 24
-/// instructions a leaf, and spilled rows to the stack.
+/// two separate blocks would take a load and an insert per row.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 #[repr(C, align(32))]
 pub struct Tri8 {
