@@ -225,3 +225,52 @@ pub fn build(world: &World, kind: AccelKind, options: &BuildOptions) -> Result<S
     };
     Ok(Structure { built, kind })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::{Ray, Triangle};
+    use glam::Vec3;
+
+    /// Every kind builds with exactly the kernels this CPU runs for it,
+    /// reports the one it was asked for, and finds the same hits with each.
+    #[test]
+    fn builds_with_every_kernel_the_cpu_runs_and_no_other() {
+        let mut world = World::default();
+        let mut next = crate::accel::test_numbers(7);
+        for _ in 0..200 {
+            let p = Vec3::new(next(), next(), next()) * 10.0;
+            world.triangles.push(Triangle::new(p, p + Vec3::X, p + Vec3::Y, false));
+            world.triangle_materials.push(0);
+        }
+        let rays: Vec<Ray> = (0..300)
+            .map(|_| Ray::new(Vec3::new(5.0, 5.0, -20.0), Vec3::new(next() - 0.5, next() - 0.5, 1.0)))
+            .collect();
+        let reference = crate::accel::test_hit_bits(&Linear, &world, &rays);
+        assert!(reference.iter().flatten().count() > 10, "the rays hit something");
+        for kind in [AccelKind::Linear, AccelKind::Grid, AccelKind::Nested, AccelKind::Bvh] {
+            let runs = kind.kernels();
+            for kernel in Kernel::ALL {
+                let options = BuildOptions {
+                    kernel: Some(kernel),
+                    ..BuildOptions::default()
+                };
+                match build(&world, kind, &options) {
+                    Ok(s) => {
+                        assert!(runs.contains(&kernel), "{kind:?} built for {kernel}");
+                        assert_eq!(s.kernel(), Some(kernel));
+                        assert_eq!(s.name(), kind.name());
+                        let hits = crate::accel::test_hit_bits(s.accel(), &world, &rays);
+                        assert_eq!(hits, reference, "{kind:?} {kernel}");
+                    }
+                    Err(e) => {
+                        assert!(!runs.contains(&kernel), "{kind:?} {kernel}: {e}");
+                        assert_eq!(e.exit_code(), 2);
+                    }
+                }
+            }
+            let s = build(&world, kind, &BuildOptions::default()).unwrap();
+            assert_eq!(s.kernel(), runs.first().copied(), "{kind:?} picks the fastest");
+        }
+    }
+}

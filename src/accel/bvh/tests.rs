@@ -1,7 +1,6 @@
 use super::layout::{GENERIC_BIT, LEAF_BIT, NO_HINT, blocks, leaf_range};
 use super::*;
 use crate::accel::Accelerator;
-use crate::accel::Kernel;
 use crate::geometry::{Ray, Triangle};
 use crate::stats::RayStats;
 use glam::Vec3;
@@ -130,14 +129,6 @@ fn every_kernel_this_cpu_runs_can_be_asked_for_by_name() {
         let bvh = Bvh::build_for(&world, kernel);
         assert_eq!(bvh.kernel(), kernel);
         assert_eq!(hits_of(&bvh), reference, "{kernel}");
-    }
-    for other in Kernel::ALL {
-        let options = crate::accel::BuildOptions {
-            kernel: Some(other),
-            ..Default::default()
-        };
-        let built = crate::accel::build(&world, crate::accel::AccelKind::Bvh, &options);
-        assert_eq!(built.is_ok(), names.contains(&other), "{other}");
     }
 }
 

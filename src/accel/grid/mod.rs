@@ -607,13 +607,5 @@ mod tests {
             assert_eq!(grid.kernel(), kernel);
             assert_eq!(hits_of(&grid), reference, "{kernel}");
         }
-        for other in Kernel::ALL {
-            let options = crate::accel::BuildOptions {
-                kernel: Some(other),
-                ..Default::default()
-            };
-            let built = crate::accel::build(&world, crate::accel::AccelKind::Nested, &options);
-            assert_eq!(built.is_ok(), names.contains(&other), "{other}");
-        }
     }
 }
