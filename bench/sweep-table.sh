@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The README's grid-size table: `gridtrace sweep` over the course's grid
+# The grid-size table of bench/RESULTS.md: `gridtrace sweep` over the course's grid
 # scenes and the benchmark meshes, and three `-grid auto` renders of each,
 # printed as one Markdown table.
 #

@@ -58,6 +58,46 @@ pub struct Hit {
     pub prim: PrimRef,
 }
 
+impl Hit {
+    /// The closest-hit rule every structure keeps, brute force's: whether a
+    /// hit at `t` on `prim` is kept over `best`, the nearest so far, whose
+    /// distance is `t_best` (the interval's open end while there is none).
+    /// Nearer wins; at exactly the same `t` the primitive that comes first
+    /// in the flattened scene's order (triangles, spheres, ellipsoids,
+    /// planes, each by index: [`PrimRef`]'s order) wins. So a mesh loaded
+    /// twice, or a decal on a floor, shows the same primitive whichever
+    /// structure finds it.
+    #[inline(always)]
+    pub fn beats(t: f32, prim: PrimRef, t_best: f32, best: Option<Hit>) -> bool {
+        t < t_best || (t == t_best && best.is_some_and(|b| prim < b.prim))
+    }
+
+    /// How far a primitive test must accept hits for [`Hit::beats`] to see
+    /// every one it could keep: through `t_best` itself where a hit is held
+    /// (one exactly as near may still win), short of it where `t_best` is
+    /// the interval's open end.
+    #[inline(always)]
+    pub fn test_limit(t_best: f32, best: Option<Hit>) -> f32 {
+        if best.is_some() {
+            Hit::limit_above(t_best)
+        } else {
+            t_best
+        }
+    }
+
+    /// The test limit once a hit at `t` (finite) is held: the next float
+    /// above it, with a short path for the positive distances nearly every
+    /// hit has (their bits, plus one).
+    #[inline(always)]
+    pub fn limit_above(t: f32) -> f32 {
+        if t > 0.0 {
+            f32::from_bits(t.to_bits() + 1)
+        } else {
+            t.next_up()
+        }
+    }
+}
+
 /// All primitives of a scene in world space, with their materials.
 #[derive(Clone, Debug, Default)]
 pub struct World {

@@ -53,6 +53,35 @@ fn prim(flat: bool) -> impl Strategy<Value = Prim> {
     ]
 }
 
+/// Scenes full of exact ties: every primitive of `prims` twice (a mesh
+/// loaded twice), coplanar triangles overlapping on an axis-aligned and on
+/// a tilted plane, and equal spheres at one centre, in an order that puts
+/// copies far apart in the flattened scene.
+fn tied(prims: Vec<Prim>, shift: f32) -> Vec<Prim> {
+    let mut all = prims.clone();
+    // Overlapping coplanar triangles: a floor tile and a decal on it.
+    let (a, b, c) = (
+        Vec3::new(-3.0, -1.0, -3.0),
+        Vec3::new(3.0, -1.0, -3.0),
+        Vec3::new(-3.0, -1.0, 3.0),
+    );
+    all.push(Prim::Triangle(a, b, c));
+    all.push(Prim::Sphere(Vec3::new(shift, 0.5, 0.0), 0.75));
+    all.push(Prim::Triangle(a + Vec3::X * shift, b, c + Vec3::Z * shift));
+    // The same on a tilted plane: the second triangle's vertices are
+    // affine combinations of the first's, exactly on its plane.
+    let (p, q, r) = (
+        Vec3::new(0.0, 0.0, 2.0),
+        Vec3::new(2.0, 1.0, 1.0),
+        Vec3::new(-1.0, 2.0, 3.0),
+    );
+    all.push(Prim::Triangle(p, q, r));
+    all.extend(prims);
+    all.push(Prim::Triangle(p, (p + q) * 0.5, (p + r) * 0.5));
+    all.push(Prim::Sphere(Vec3::new(shift, 0.5, 0.0), 0.75));
+    all
+}
+
 /// Bounded primitives lying in the plane z = 0.5 (planes and spheres would
 /// give the box thickness).
 fn flat_prim() -> impl Strategy<Value = Prim> {
@@ -286,39 +315,17 @@ fn check_scene(prims: &[Prim], cells: [u32; 3], rays: &[(Ray, f32)]) -> Result<(
         for grid in &grids {
             let got = grid.intersect(&world, ray, *tmin, f32::INFINITY, &mut s);
             let eye = grid.intersect_eye(&world, ray, *tmin, f32::INFINITY, &mut s);
+            // The closest-hit rule: the same t to the bit and the same
+            // primitive, ties included, from every query form.
+            let key = |h: Option<gridtrace::world::Hit>| h.map(|h| (h.t.to_bits(), h.prim));
+            prop_assert_eq!(key(eye), key(got), "eye ray differs for {:?}", ray);
             prop_assert_eq!(
-                eye.map(|h| h.t.to_bits()),
-                got.map(|h| h.t.to_bits()),
-                "eye ray's t differs for {:?}",
-                ray
+                key(got),
+                key(expect),
+                "closest hit differs for {:?} (cells {:?})",
+                ray,
+                cells
             );
-            if let (Some(e), Some(g)) = (eye, got)
-                && e.prim != g.prim
-            {
-                let mut s2 = RayStats::default();
-                let t_named = world.intersect_prim(e.prim, ray, *tmin, f32::INFINITY, &mut s2);
-                prop_assert_eq!(t_named, Some(g.t), "eye ray's primitive differs without a tie");
-            }
-            match (expect, got) {
-                (None, None) => {}
-                (Some(e), Some(g)) => {
-                    prop_assert_eq!(e.t, g.t, "t differs for {:?} (cells {:?})", ray, cells);
-                    // A different primitive is only acceptable as an exact
-                    // tie: the one the grid names must itself be hit at t.
-                    if e.prim != g.prim {
-                        let mut s2 = RayStats::default();
-                        let t_named = world.intersect_prim(g.prim, ray, *tmin, f32::INFINITY, &mut s2);
-                        prop_assert_eq!(t_named, Some(g.t), "primitive differs without a tie");
-                    }
-                }
-                _ => prop_assert!(
-                    false,
-                    "hit/miss differs for {:?}: brute {:?}, grid {:?}",
-                    ray,
-                    expect,
-                    got
-                ),
-            }
             prop_assert_eq!(
                 grid.occluded(&world, ray, *tmin, 5.0, &mut s),
                 blocked,
@@ -458,6 +465,19 @@ proptest! {
         check_scene(&all, cells, &rays)?;
     }
 
+    /// Scenes of exact ties (duplicated primitives, coplanar overlapping
+    /// triangles, equal spheres at one centre): every structure names the
+    /// primitive brute force names, the first in the scene's order.
+    #[test]
+    fn ties_resolve_as_brute_force_does(
+        prims in prop::collection::vec(prim(false), 0..12),
+        shift in prop_oneof![Just(0.0f32), Just(0.5f32), -1.0f32..1.0],
+        cells in resolution(),
+        rays in prop::collection::vec(ray(), 40),
+    ) {
+        check_scene(&tied(prims, shift), cells, &rays)?;
+    }
+
     /// Scenes whose box has zero thickness along z.
     #[test]
     fn flat_scenes_match_brute_force(
@@ -593,5 +613,63 @@ fn command_line_structures_render_the_brute_force_picture() {
         assert!(img == reference, "{extra:?} differs from brute force");
         let cells = stats.lines().find(|l| l.contains("num grid cells")).unwrap_or_default();
         assert_eq!(!cells.contains("0 (0x0x0)"), grid_line, "{extra:?}: {cells}");
+    }
+}
+
+/// The course's 1k bunny loaded twice with two materials, so every hit on
+/// it is an exact tie: every structure shows the first mesh's material, as
+/// brute force does, in every pixel, with the same ray counts.
+#[test]
+fn duplicated_meshes_render_as_brute_force_with_every_structure() {
+    let obj = std::fs::read_to_string(scenes_dir().join("assignment6/bunny_1k.obj")).unwrap();
+    let text = "
+        PerspectiveCamera { center -0.084519 0.313242 0.855356 direction 0.049361 -0.139598 -0.988977
+                            up 0 1 0 angle 26 }
+        Lights { numLights 2 DirectionalLight { direction 0.4 -0.8 -0.3 color 0.3 0.3 0.3 }
+                 DirectionalLight { direction -0.3 -1 -0.5 color 0.5 0.5 0.5 } }
+        Background { color 0.2 0 0.6 ambientLight 0.2 0.2 0.2 }
+        Materials { numMaterials 3
+            PhongMaterial { diffuseColor 0.79 0.66 0.44 specularColor 0.4 0.4 0.4 exponent 10 }
+            PhongMaterial { diffuseColor 0.15 0.9 0.3 }
+            PhongMaterial { diffuseColor 0.9 0.1 0.1 } }
+        Group { numObjects 3
+            MaterialIndex 0 TriangleMesh { obj_file bunny_1k.obj }
+            MaterialIndex 1 Plane { normal 0 1 0 offset 0.06 }
+            MaterialIndex 2 TriangleMesh { obj_file bunny_1k.obj } }";
+    let desc =
+        gridtrace::scene::parse_scene_with_meshes(text, "twice.txt".as_ref(), &[("bunny_1k.obj", &obj)]).unwrap();
+    let scene = gridtrace::render::Scene::from_desc(desc).unwrap();
+    let (w, h) = (128, 128);
+    let progress = Progress::new(ProgressMode::Quiet, 1);
+    let render_with = |accel: &dyn Accelerator| {
+        let tracer = Tracer::new(&scene, accel, gridtrace::render::ShadingOptions::default());
+        let (frame, stats) = render(&scene, &tracer, w, h, &progress);
+        (gridtrace::image::to_rgb8(&frame.colors()), stats)
+    };
+    let (reference, ref_stats) = render_with(&Linear);
+    // The second mesh's red shows nowhere: brute force keeps the first.
+    assert!(
+        !reference.chunks(3).any(|p| p[0] > 150 && p[1] < 60),
+        "a red pixel in the reference"
+    );
+    let mut builds = variants([4, 4, 4], false);
+    for cells in [[1, 1, 1], [10, 10, 10], [17, 3, 29]] {
+        let options = BuildOptions {
+            grid: GridSpec::Cells(cells),
+            ..BuildOptions::default()
+        };
+        builds.push((AccelKind::Grid, options));
+    }
+    for variant in &builds {
+        let built = accel::build(&scene.world, variant.0, &variant.1).unwrap();
+        let (img, stats) = render_with(built.accel());
+        let diff = img.chunks(3).zip(reference.chunks(3)).filter(|(a, b)| a != b).count();
+        assert_eq!(
+            diff,
+            0,
+            "{} differs from brute force in {diff} pixels",
+            variant_name(variant)
+        );
+        assert_eq!(stats.shadow_rays, ref_stats.shadow_rays, "{}", variant_name(variant));
     }
 }

@@ -3,7 +3,10 @@
 //! An accelerator answers two questions about a ray segment `(tmin, tmax)`:
 //! the closest hit ([`Accelerator::intersect`]) and whether anything is hit
 //! at all ([`Accelerator::occluded`], for shadow rays). Every implementation
-//! must return exactly what brute force returns; the tests hold them to it.
+//! must return exactly what brute force returns, by one rule for the
+//! closest hit ([`Hit::beats`]): the nearest `t`, and at exactly the same
+//! `t` the primitive first in the flattened scene's order. The tests hold
+//! every structure and every query form to it.
 
 pub mod bvh;
 pub mod grid;
@@ -57,15 +60,15 @@ pub struct Segment<'r> {
 }
 
 pub trait Accelerator: Sync {
-    /// Closest hit with `tmin < t < tmax`.
+    /// Closest hit with `tmin < t < tmax`, by the closest-hit rule
+    /// ([`Hit::beats`]).
     fn intersect(&self, world: &World, ray: &Ray, tmin: f32, tmax: f32, stats: &mut RayStats) -> Option<Hit>;
 
     /// The closest hit of an eye ray, found as [`Accelerator::intersect_pair`]
     /// finds each of its two: the renderer traces every eye ray of a camera
     /// whose rays it pairs with one of the two, so a ray's hit and
     /// statistics never depend on whether, or beside which ray, it was
-    /// walked. The same `t` as `intersect`, and
-    /// the same primitive but for exact ties; a structure may test its
+    /// walked. The same hit as `intersect`; a structure may test its
     /// boxes in another (equally conservative) form for eye rays, so the
     /// count of tests may differ from `intersect`'s where a box's face lies
     /// within rounding of the interval's end.

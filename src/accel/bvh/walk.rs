@@ -8,7 +8,7 @@ use crate::accel::Segment;
 use crate::accel::simd::{BoxTest, Ray4, SlabRay, Tri4, Tri8, nearest_lane, origin_slack, widen};
 use crate::geometry::Ray;
 use crate::stats::RayStats;
-use crate::world::{Hit, World};
+use crate::world::{Hit, PrimRef, World};
 
 /// Traversal stack entries: at most `W - 1` pushes per level, and the
 /// depth is bounded by [`MAX_DEPTH`] plus the median splits below it.
@@ -140,18 +140,12 @@ impl Bvh {
         let _ = hint;
     }
 
-    /// Tests a leaf for a hit nearer than `q.t_best`, updating `q`.
+    /// Tests a leaf for a hit that beats `q`'s best ([`Hit::beats`]),
+    /// updating `q`.
     #[inline(always)]
     fn leaf_closest<const W: usize>(&self, world: &World, entry: u32, q: &mut LeafQuery, stats: &mut RayStats) {
         let (first, count) = leaf_range(entry);
-        let LeafQuery {
-            ray,
-            ray4,
-            tmin,
-            t_best,
-            best,
-        } = q;
-        let (ray, tmin) = (*ray, *tmin);
+        let (ray, tmin) = (q.ray, q.tmin);
         #[cfg(target_arch = "x86_64")]
         if W == 8 && entry & GENERIC_BIT == 0 {
             stats.intersections += count as u64;
@@ -162,25 +156,18 @@ impl Bvh {
             // memory in the leaf rather than LLVM splatting it once per
             // ray onto the stack: most rays test few leaves, and every ray
             // would pay for the splat.
-            let (t, mask) = unsafe { record.intersect_avx(std::hint::black_box(ray), tmin, *t_best) };
-            if let Some((lane, t)) = nearest_lane(&t, mask & lanes) {
-                *t_best = t;
-                *best = Some(Hit {
-                    t,
-                    prim: self.record_prim(first, lane),
-                });
+            let (t, mask) = unsafe { record.intersect_avx(std::hint::black_box(ray), tmin, q.t_limit) };
+            if let Some((lane, t)) = nearest_lane(&t, mask & lanes, |l| self.record_prim(first, l)) {
+                q.keep(t, self.record_prim(first, lane));
             }
             return;
         }
         if entry & GENERIC_BIT == 0 {
             stats.intersections += count as u64;
             for b in first..first + blocks(count) {
-                if let Some((lane, t)) = self.tri4[b].nearest(ray4, tmin, *t_best) {
-                    *t_best = t;
-                    *best = Some(Hit {
-                        t,
-                        prim: self.prims[4 * b + lane],
-                    });
+                let prim_of = |lane: usize| self.prims[4 * b + lane];
+                if let Some((lane, t)) = self.tri4[b].nearest(&q.ray4, tmin, q.t_limit, prim_of) {
+                    q.keep(t, prim_of(lane));
                 }
             }
         } else {
@@ -193,9 +180,8 @@ impl Bvh {
             // shape arrays' loads would be hoisted and spilled.
             let (ray, world) = std::hint::black_box((ray, world));
             for &p in &self.prims[4 * first..4 * first + count] {
-                if let Some(t) = world.intersect_prim(p, ray, tmin, *t_best, stats) {
-                    *t_best = t;
-                    *best = Some(Hit { t, prim: p });
+                if let Some(t) = world.intersect_prim(p, ray, tmin, q.t_limit, stats) {
+                    q.keep(t, p);
                 }
             }
         }
@@ -348,8 +334,24 @@ struct LeafQuery<'r> {
     ray: &'r Ray,
     ray4: Ray4,
     tmin: f32,
-    t_best: f32,
+    /// [`Hit::test_limit`] of the best so far: the bound the leaf tests
+    /// take, so that a hit exactly as near as the best is seen. The walk
+    /// keeps only this bound, not the best distance beside it: one value
+    /// fewer in the registers of every step.
+    t_limit: f32,
     best: Option<Hit>,
+}
+
+impl LeafQuery<'_> {
+    /// Keeps a hit at `t` on `prim` if it beats the best so far; every
+    /// hit a leaf reports lies below `t_limit`.
+    #[inline(always)]
+    fn keep(&mut self, t: f32, prim: PrimRef) {
+        if Hit::beats(t, prim, self.best.map_or(f32::INFINITY, |b| b.t), self.best) {
+            self.t_limit = Hit::limit_above(t);
+            self.best = Some(Hit { t, prim });
+        }
+    }
 }
 
 /// One ray's closest-hit traversal, resumable: [`ClosestWalk::step`] does
@@ -378,7 +380,7 @@ impl<'r, const W: usize, T: BoxTest<W>> ClosestWalk<'r, W, T> {
                 ray,
                 ray4: Ray4::new(ray),
                 tmin,
-                t_best,
+                t_limit: Hit::test_limit(t_best, best),
                 best,
             },
             boxes,
@@ -403,7 +405,7 @@ impl<'r, const W: usize, T: BoxTest<W>> ClosestWalk<'r, W, T> {
         if self.slack.is_nan() {
             self.slack = origin_slack(self.q.ray);
         }
-        self.cull = widen(self.q.t_best, self.slack);
+        self.cull = widen(self.q.best.map_or(self.q.t_limit, |b| b.t), self.slack);
     }
 
     /// Tests `cur` and moves on to the next node or leaf to test; false
@@ -477,9 +479,9 @@ impl<'r, const W: usize, T: BoxTest<W>> ClosestWalk<'r, W, T> {
                 return true;
             }
         } else {
-            let before = self.q.t_best;
+            let before = self.q.t_limit;
             bvh.leaf_closest::<W>(world, cur, &mut self.q, stats);
-            if self.q.t_best != before {
+            if self.q.t_limit != before {
                 self.widen_cull();
                 self.fetch = false;
             }

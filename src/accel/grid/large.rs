@@ -16,7 +16,7 @@ use super::packed::{CellQuery, CellRay, pack_block};
 use crate::accel::simd::Tri4;
 use crate::geometry::Aabb;
 use crate::stats::RayStats;
-use crate::world::{Hit, PrimRef, Shape, World};
+use crate::world::{PrimRef, Shape, World};
 
 /// The primitives kept out of the cells: triangles four to a block,
 /// others as references.
@@ -112,18 +112,14 @@ impl LargePrims {
     pub fn closest(&self, world: &World, q: &mut CellQuery, stats: &mut RayStats) {
         stats.intersections += self.lanes;
         for (block, ids) in self.blocks.iter().zip(&self.block_tris) {
-            if let Some((lane, t)) = block.nearest(&q.ray.ray4, q.tmin, q.t) {
-                q.t = t;
-                q.best = Some(Hit {
-                    t,
-                    prim: PrimRef::new(Shape::Triangle, ids[lane] as usize),
-                });
+            let prim_of = |lane: usize| PrimRef::new(Shape::Triangle, ids[lane] as usize);
+            if let Some((lane, t)) = block.nearest(&q.ray.ray4, q.tmin, q.t_limit, prim_of) {
+                q.keep(t, prim_of(lane));
             }
         }
         for &p in &self.others {
-            if let Some(t) = world.intersect_prim(p, q.ray.ray, q.tmin, q.t, stats) {
-                q.t = t;
-                q.best = Some(Hit { t, prim: p });
+            if let Some(t) = world.intersect_prim(p, q.ray.ray, q.tmin, q.t_limit, stats) {
+                q.keep(t, p);
             }
         }
     }
@@ -150,6 +146,7 @@ mod tests {
     use super::super::packed::NO_TRIANGLE;
     use super::*;
     use crate::geometry::Triangle;
+    use crate::world::Hit;
     use glam::Vec3;
 
     /// A floor (two triangles), a wall a quarter of its area (two more),
@@ -211,12 +208,7 @@ mod tests {
         let (large, _, _) = LargePrims::split(&world, world.bounded_prims(), 16);
         let ray = crate::geometry::Ray::new(Vec3::new(0.0, 3.0, 0.0), Vec3::new(0.0, -1.0, 0.0));
         let mut stats = RayStats::default();
-        let mut q = CellQuery {
-            ray: CellRay::new(&ray, 0.0),
-            tmin: 0.0,
-            t: f32::INFINITY,
-            best: None,
-        };
+        let mut q = CellQuery::new(CellRay::new(&ray, 0.0), 0.0, f32::INFINITY, None);
         large.closest(&world, &mut q, &mut stats);
         assert_eq!(q.t, 3.0);
         assert!(matches!(q.best, Some(Hit { prim, .. }) if prim.index() == 0 || prim.index() == 7));

@@ -407,12 +407,7 @@ fn overlaps(world: &World, p: PrimRef, cell: &Aabb) -> bool {
 impl Grid {
     fn intersect_packed(&self, world: &World, ray: &Ray, tmin: f32, tmax: f32, stats: &mut RayStats) -> Option<Hit> {
         let best = world.closest_plane(ray, tmin, tmax, stats);
-        let mut q = CellQuery {
-            ray: CellRay::new(ray, tmin),
-            tmin,
-            t: best.map_or(tmax, |h| h.t),
-            best,
-        };
+        let mut q = CellQuery::new(CellRay::new(ray, tmin), tmin, best.map_or(tmax, |h| h.t), best);
         if !self.large.is_empty() {
             self.large.closest(world, &mut q, stats);
         }
@@ -442,12 +437,7 @@ impl Grid {
         let mut best = world.closest_plane(ray, tmin, tmax, stats);
         let mut t_best = best.map_or(tmax, |h| h.t);
         if !self.large.is_empty() {
-            let mut q = CellQuery {
-                ray: CellRay::new(ray, tmin),
-                tmin,
-                t: t_best,
-                best,
-            };
+            let mut q = CellQuery::new(CellRay::new(ray, tmin), tmin, t_best, best);
             self.large.closest(world, &mut q, stats);
             (t_best, best) = (q.t, q.best);
         }
@@ -461,7 +451,9 @@ impl Grid {
                         {
                             continue;
                         }
-                        if let Some(t) = world.intersect_prim(p, ray, tmin, t_best, stats) {
+                        if let Some(t) = world.intersect_prim(p, ray, tmin, Hit::test_limit(t_best, best), stats)
+                            && Hit::beats(t, p, t_best, best)
+                        {
                             t_best = t;
                             best = Some(Hit { t, prim: p });
                         }

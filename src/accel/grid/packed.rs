@@ -57,7 +57,36 @@ pub struct CellQuery<'a> {
     pub ray: CellRay<'a>,
     pub tmin: f32,
     pub t: f32,
+    /// [`Hit::test_limit`] of `t` and `best`, kept beside them so that no
+    /// cell works it out again.
+    pub t_limit: f32,
     pub best: Option<Hit>,
+}
+
+impl<'a> CellQuery<'a> {
+    /// The query of a ray over `(tmin, t)`, holding `best` (whose distance
+    /// is `t`) if a hit was found before the cells.
+    #[inline(always)]
+    pub fn new(ray: CellRay<'a>, tmin: f32, t: f32, best: Option<Hit>) -> Self {
+        CellQuery {
+            ray,
+            tmin,
+            t,
+            t_limit: Hit::test_limit(t, best),
+            best,
+        }
+    }
+
+    /// Keeps a hit at `t` on `prim` if it beats the best so far
+    /// ([`Hit::beats`]).
+    #[inline(always)]
+    pub fn keep(&mut self, t: f32, prim: PrimRef) {
+        if Hit::beats(t, prim, self.t, self.best) {
+            self.t = t;
+            self.t_limit = Hit::limit_above(t);
+            self.best = Some(Hit { t, prim });
+        }
+    }
 }
 
 /// What a walk through the cells counts: cells visited and primitive tests.
@@ -651,12 +680,16 @@ impl Level {
         let (r, tmin, tests, best) = (&q.ray, q.tmin, &mut counts.tests, &mut q.best);
         let end = next.block as usize;
         let t_cur = std::cell::Cell::new(t_near);
-        let mut found = |b: usize, lane: usize, t: f32| {
-            t_cur.set(t);
-            *best = Some(Hit {
-                t,
-                prim: PrimRef::new(Shape::Triangle, self.block_tris[b][lane] as usize),
-            });
+        // The bound of the block tests: through the best distance, so that
+        // a hit exactly as near is seen and the closest-hit rule decides.
+        let t_limit = std::cell::Cell::new(q.t_limit);
+        let prim_of = |b: usize, lane: usize| PrimRef::new(Shape::Triangle, self.block_tris[b][lane] as usize);
+        let mut found = |prim: PrimRef, t: f32| {
+            if Hit::beats(t, prim, t_cur.get(), *best) {
+                t_cur.set(t);
+                t_limit.set(Hit::limit_above(t));
+                *best = Some(Hit { t, prim });
+            }
         };
         self.for_blocks_met::<PAIRS>(
             here,
@@ -670,18 +703,18 @@ impl Level {
                 match blocks {
                     Blocks::One(b) => {
                         *tests += self.lanes_of(b, end);
-                        if let Some((lane, t)) = self.blocks[b].nearest(&r.ray4, tmin, t_cur.get()) {
-                            found(b, lane, t);
+                        let block_prim = |lane| prim_of(b, lane);
+                        if let Some((lane, t)) = self.blocks[b].nearest(&r.ray4, tmin, t_limit.get(), block_prim) {
+                            found(block_prim(lane), t);
                         }
                     }
                     Blocks::Two(a, b) => {
                         *tests += self.lanes_of(a, end) + self.lanes_of(b, end);
                         // SAFETY: pairs come only in the AVX-512 copy.
-                        let (t, mask) = unsafe { self.test_pair(a, b, r, tmin, t_cur.get()) };
-                        // On a tie the lowest lane, `a`'s: a hit in `b`
-                        // tested after `a` would have to be nearer.
-                        if let Some((lane, t)) = nearest_lane(&t, mask) {
-                            found(if lane < 4 { a } else { b }, lane % 4, t);
+                        let (t, mask) = unsafe { self.test_pair(a, b, r, tmin, t_limit.get()) };
+                        let pair_prim = |lane: usize| prim_of(if lane < 4 { a } else { b }, lane % 4);
+                        if let Some((lane, t)) = nearest_lane(&t, mask, pair_prim) {
+                            found(pair_prim(lane), t);
                         }
                     }
                 }
@@ -689,12 +722,17 @@ impl Level {
             },
         );
         t_near = t_cur.get();
+        let mut limit = t_limit.get();
         for &p in &self.others[here.other as usize..next.other as usize] {
-            if let Some(t) = world.intersect_prim(p, r.ray, tmin, t_near, stats) {
+            if let Some(t) = world.intersect_prim(p, r.ray, tmin, limit, stats)
+                && Hit::beats(t, p, t_near, *best)
+            {
                 t_near = t;
+                limit = Hit::limit_above(t);
                 *best = Some(Hit { t, prim: p });
             }
         }
+        q.t_limit = limit;
         t_near
     }
 

@@ -78,14 +78,20 @@ impl Tri4 {
         }
     }
 
-    /// The lane with the nearest hit in `(tmin, tmax)` and its distance; the
-    /// lowest lane on a tie. All lanes are tested against the same bound, so
-    /// this is what testing them one after another with a shrinking bound
-    /// would keep: the nearest hit that brute force finds.
+    /// The lane with the nearest hit in `(tmin, tmax)` and its distance;
+    /// on a tie the lane whose primitive (`prim_of(lane)`) comes first. All
+    /// lanes are tested against the same bound, so this is what testing
+    /// them one after another in the scene's order would keep.
     #[inline(always)]
-    pub fn nearest(&self, ray: &Ray4, tmin: f32, tmax: f32) -> Option<(usize, f32)> {
+    pub fn nearest(
+        &self,
+        ray: &Ray4,
+        tmin: f32,
+        tmax: f32,
+        prim_of: impl Fn(usize) -> PrimRef,
+    ) -> Option<(usize, f32)> {
         let (t, mask) = self.intersect(ray, tmin, tmax);
-        nearest_lane(&t, mask)
+        nearest_lane(&t, mask, prim_of)
     }
 
     /// Whether any block is hit in `(tmin, tmax)`: `Some(n)` with the lanes
