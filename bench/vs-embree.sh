@@ -11,7 +11,7 @@
 # reference cameras at 1024x1024 with Embree's hits, traces them with
 # gridtrace's grid (--grid auto) and BVH, and prints one Markdown table.
 # Per-core rates are rays per CPU-second of the tracing threads after a
-# warm-up. This shared VM slows any process down by up to 2x at random
+# warm-up. A shared virtual machine slows a process down by up to 2x at random
 # moments (other tenants), never speeds it up, so the figures are the best
 # pass of REPEAT, over ROUNDS rounds of the whole suite (both tracers
 # interleaved); medians are printed beside them. Embree's figure is

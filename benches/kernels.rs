@@ -3,7 +3,7 @@
 //! BVH's leaves), one 4-wide and one 8-wide ray/box test (SIMD and scalar),
 //! one 3DDDA step (the reference iterator and the tracer's walk).
 //!
-//! `cargo bench --bench kernels`. Wall times on this shared machine are
+//! `cargo bench --bench kernels`. Wall times on a shared machine are
 //! noisy; compare runs made back to back, or count instructions with
 //! callgrind.
 

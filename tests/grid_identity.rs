@@ -408,7 +408,7 @@ fn check_pairs(accel: &dyn Accelerator, world: &World, rays: &[(Ray, f32)]) -> R
     Ok(())
 }
 
-/// The case CI's random seed found: an eye ray leaving the scene box's face
+/// A case a random seed found: an eye ray leaving the scene box's face
 /// x = 4 almost along it, over an interval starting at 1e-3. The BVH's
 /// fused box test (widened exit 1e-3) met the root box and tested its
 /// leaf; the paired walk's two-step one (exit 0) did not. Walked alone, an
