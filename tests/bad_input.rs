@@ -162,6 +162,18 @@ fn cases() -> Vec<(&'static str, Option<String>, Vec<&'static str>, String)> {
         ("visualize without grid", None, vec!["-visualize_grid"], "-visualize_grid needs a grid".into()),
         ("bounces negative", None, vec!["-bounces", "-2"], "-bounces: a depth must be between 0 and 64, found -2".into()),
         ("depth with equal range", None, vec!["-depth", "1", "1", "d.tga"], "-depth: t0 and t1 must differ".into()),
+        ("no samples", None, vec!["-random_samples", "0"], "-random_samples: a sample count must be between 1 and 65536, found 0".into()),
+        ("negative samples", None, vec!["-jittered_samples", "-4"], "-jittered_samples: a sample count must be between 1 and 65536, found -4".into()),
+        (
+            "samples not a square",
+            None,
+            vec!["-uniform_samples", "8"],
+            "-uniform_samples places samples on a square grid: the count must be a perfect square (4, 9, 16, ...), found 8".into(),
+        ),
+        ("zero filter radius", None, vec!["-tent_filter", "0"], "-tent_filter: a radius must be above 0 and at most 64 pixels, found 0".into()),
+        ("negative sigma", None, vec!["-gaussian_filter", "-1"], "-gaussian_filter: a sigma must be above 0 and at most 64 pixels, found -1".into()),
+        ("zoom zero", None, vec!["-render_samples", "s.tga", "0"], "-render_samples: the zoom must be between 1 and 64, found 0".into()),
+        ("zoom missing", None, vec!["-render_filter", "f.tga"], "-render_filter expects the zoom, found the end of the command line".into()),
     ]
 }
 

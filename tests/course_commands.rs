@@ -1,4 +1,4 @@
-//! Every command line of the course (assignments 1 to 6, COMMANDS.txt) runs
+//! Every command line of the course (assignments 1 to 7, COMMANDS.txt) runs
 //! as it is, from a scratch working directory with `-input` pointing into the
 //! read-only course data, and writes every image it names at the right size.
 
@@ -7,17 +7,23 @@ mod common;
 use common::*;
 use std::path::Path;
 
-/// The course's image-writing flags and where their file name sits.
-fn named_outputs(words: &[String]) -> Vec<String> {
+/// The course's image-writing flags: each file a line names, and the size
+/// it must have for an image of `w` x `h` (the debug images of assignment
+/// 7 are zoomed).
+fn named_outputs(words: &[String], (w, h): (u32, u32)) -> Vec<(String, (u32, u32))> {
     let mut out = Vec::new();
-    if let Some(v) = flag_values(words, "-output", 1) {
-        out.push(v[0].clone());
+    for (flag, count, at) in [("-output", 1, 0), ("-depth", 3, 2), ("-normals", 1, 0)] {
+        if let Some(v) = flag_values(words, flag, count) {
+            out.push((v[at].clone(), (w, h)));
+        }
     }
-    if let Some(v) = flag_values(words, "-depth", 3) {
-        out.push(v[2].clone());
+    if let Some(v) = flag_values(words, "-render_samples", 2) {
+        let zoom: u32 = v[1].parse().unwrap();
+        out.push((v[0].clone(), (w * zoom, h * zoom)));
     }
-    if let Some(v) = flag_values(words, "-normals", 1) {
-        out.push(v[0].clone());
+    if let Some(v) = flag_values(words, "-render_filter", 2) {
+        let zoom: u32 = v[1].parse().unwrap();
+        out.push((v[0].clone(), (w * zoom + 1, h * zoom + 1)));
     }
     out
 }
@@ -92,16 +98,17 @@ fn run_assignment(n: u32) -> usize {
         );
         let size = flag_values(words, "-size", 2).expect("every course line has -size");
         let (w, h): (u32, u32) = (size[0].parse().unwrap(), size[1].parse().unwrap());
-        for name in named_outputs(words) {
-            let (iw, ih, rgb) = read_tga(&cwd.join(&name));
-            assert_eq!((iw, ih), (w, h), "`{line}`: {name} has the wrong size");
-            check_golden(n, &name, iw, ih, &rgb, &line);
+        let outputs = named_outputs(words, (w, h));
+        for (name, size) in &outputs {
+            let (iw, ih, rgb) = read_tga(&cwd.join(name));
+            assert_eq!((iw, ih), *size, "`{line}`: {name} has the wrong size");
+            check_golden(n, name, iw, ih, &rgb, &line);
         }
         // Nothing else is left behind (no temporary files).
         let left: Vec<_> = std::fs::read_dir(&cwd)
             .unwrap()
             .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-            .filter(|f| !named_outputs(words).contains(f))
+            .filter(|f| !outputs.iter().any(|(name, _)| name == f))
             .collect();
         assert!(left.is_empty(), "`{line}` left {left:?} behind");
         let _ = std::fs::remove_dir_all(&cwd);
@@ -137,6 +144,11 @@ fn assignment5_commands() {
 #[test]
 fn assignment6_commands() {
     assert_eq!(run_assignment(6), 44);
+}
+
+#[test]
+fn assignment7_commands() {
+    assert_eq!(run_assignment(7), 62);
 }
 
 /// Every scene file of assignments 1 to 7 parses and flattens, including

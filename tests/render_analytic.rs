@@ -152,3 +152,61 @@ fn same_bytes_for_any_thread_count() {
     assert_eq!(one, run(2));
     assert_eq!(one, run(5));
 }
+
+/// Random and jittered samples, filtered across tile borders, give the
+/// same bytes for any thread count, and the same seed the same image;
+/// another seed another image.
+#[test]
+fn supersampled_images_are_the_same_bytes_for_any_thread_count() {
+    use gridtrace::render::{Filter, Progress, ProgressMode, Sampler, Sampling, Tracer, render_sampled};
+    let s = scene(
+        "PerspectiveCamera { center 0 0 5 direction 0 0 -1 up 0 1 0 angle 40 }
+         Lights { numLights 1 DirectionalLight { direction -1 -1 -1 color 1 1 1 } }
+         Materials { numMaterials 2 PhongMaterial { diffuseColor 1 0 0 } PhongMaterial { diffuseColor 0 1 0 } }
+         Group { numObjects 2 MaterialIndex 0 Sphere { center 0 0 0 radius 1 }
+                 MaterialIndex 1 Triangle { vertex0 -2 -2 -1 vertex1 2 -2 -1 vertex2 0 2 -1 } }",
+    );
+    for sampler in [Sampler::Random(5), Sampler::Jittered(9), Sampler::Uniform(4)] {
+        let image = |threads: usize, seed: u64| {
+            let sampling = Sampling {
+                sampler,
+                filter: Some(Filter::Gaussian(0.9)),
+                seed,
+            };
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+            let tracer = Tracer::new(&s, &Linear, ShadingOptions::default());
+            let progress = Progress::new(ProgressMode::Quiet, 1);
+            let (frame, _, _) = pool.install(|| render_sampled(&s, &tracer, (37, 29), &sampling, &progress));
+            gridtrace::image::to_rgb8(&frame.colors())
+        };
+        let one = image(1, 7);
+        assert_eq!(one, image(2, 7), "{sampler:?}");
+        assert_eq!(one, image(5, 7), "{sampler:?}");
+        if sampler != Sampler::Uniform(4) {
+            assert_ne!(one, image(2, 8), "{sampler:?}: the seed moves the samples");
+        }
+    }
+}
+
+/// Without a sampler or filter flag the sampled render is the plain one,
+/// byte for byte, and a uniform sample count of one is the pixel centre.
+#[test]
+fn one_centre_sample_is_the_plain_render() {
+    use gridtrace::render::{Progress, ProgressMode, Sampler, Sampling, Tracer, render, render_sampled};
+    let s = scene(
+        "OrthographicCamera { center 0 0 10 direction 0 0 -1 up 0 1 0 size 3 }
+         Materials { numMaterials 1 PhongMaterial { diffuseColor 1 0.5 0 } }
+         Group { numObjects 1 MaterialIndex 0 Sphere { center 0 0 0 radius 1 } }",
+    );
+    let tracer = Tracer::new(&s, &Linear, ShadingOptions::default());
+    let progress = Progress::new(ProgressMode::Quiet, 1);
+    let (plain, _) = render(&s, &tracer, 31, 17, &progress);
+    let (sampled, _, _) = render_sampled(&s, &tracer, (31, 17), &Sampling::ONE, &progress);
+    assert_eq!(plain.samples, sampled.samples);
+    let uniform = Sampling {
+        sampler: Sampler::Uniform(1),
+        ..Sampling::ONE
+    };
+    let (one, _, _) = render_sampled(&s, &tracer, (31, 17), &uniform, &progress);
+    assert_eq!(plain.colors(), one.colors());
+}

@@ -8,6 +8,7 @@
 
 use super::flags::{FlagReader, did_you_mean};
 use crate::error::{Error, Result};
+use crate::render::{Filter, Sampler};
 use std::path::PathBuf;
 
 /// One flag: its course spelling (without the dash), how many values it takes
@@ -83,6 +84,47 @@ pub const FLAGS: &[FlagSpec] = &[
         "",
         "accepted; the statistics block is printed anyway, as in the 2003 edition",
     ),
+    flag("random_samples", "<n>", "n samples per pixel, uniformly at random"),
+    flag(
+        "uniform_samples",
+        "<n>",
+        "n samples per pixel on a regular grid (n a perfect square)",
+    ),
+    flag(
+        "jittered_samples",
+        "<n>",
+        "n samples per pixel, one at random in each cell of a grid (n a perfect square)",
+    ),
+    flag(
+        "box_filter",
+        "<r>",
+        "pixels from their samples within a square of half-side r pixels",
+    ),
+    flag(
+        "tent_filter",
+        "<r>",
+        "pixels from their samples weighted by a tent of radius r pixels",
+    ),
+    flag(
+        "gaussian_filter",
+        "<sigma>",
+        "pixels from their samples weighted by a Gaussian of sigma pixels, cut at 2 sigma",
+    ),
+    flag(
+        "render_samples",
+        "<file> <zoom>",
+        "image of where every sample fell, each pixel zoom x zoom",
+    ),
+    flag(
+        "render_filter",
+        "<file> <zoom>",
+        "image of the filter's weights around the centre pixel",
+    ),
+    flag(
+        "seed",
+        "<n>",
+        "seed of the random and jittered samples (default 0); the same seed, the same image",
+    ),
     flag(
         "threads",
         "<n>",
@@ -145,6 +187,15 @@ pub struct RenderArgs {
     pub mailbox: bool,
     pub accel: Option<crate::accel::AccelKind>,
     pub threads: Option<usize>,
+    /// `-random_samples` and its kin: where each pixel's samples go.
+    pub sampler: Sampler,
+    /// `-box_filter` and its kin.
+    pub filter: Option<Filter>,
+    pub seed: u64,
+    /// `-render_samples file zoom`.
+    pub render_samples: Option<(PathBuf, u32)>,
+    /// `-render_filter file zoom`.
+    pub render_filter: Option<(PathBuf, u32)>,
     pub quiet: bool,
     /// Preview-only flags that were given, reported once as not used.
     pub ignored: Vec<String>,
@@ -168,6 +219,11 @@ impl Default for RenderArgs {
             mailbox: false,
             accel: None,
             threads: None,
+            sampler: Sampler::Center,
+            filter: None,
+            seed: 0,
+            render_samples: None,
+            render_filter: None,
             quiet: false,
             ignored: Vec::new(),
         }
@@ -179,6 +235,10 @@ impl Default for RenderArgs {
 pub const MAX_BOUNCES: u32 = 64;
 /// Largest image side: the TGA header stores 16-bit sizes.
 pub const MAX_SIDE: u32 = 16384;
+/// Most samples per pixel.
+pub const MAX_SAMPLES: u32 = 65536;
+/// Widest filter, in pixels.
+pub const MAX_FILTER: f32 = 64.0;
 
 pub fn parse_render_args(words: &[String]) -> Result<RenderArgs> {
     let mut a = RenderArgs::default();
@@ -236,6 +296,49 @@ pub fn parse_render_args(words: &[String]) -> Result<RenderArgs> {
                 let v = w.value("linear, grid, nested, bvh or auto")?;
                 a.accel = Some(v.parse().map_err(|e: String| Error::Usage(format!("-accel: {e}")))?);
             }
+            "random_samples" | "uniform_samples" | "jittered_samples" => {
+                let n = w.uint("a sample count", 1, MAX_SAMPLES)?;
+                let square = n.isqrt() * n.isqrt() == n;
+                a.sampler = match name.as_str() {
+                    "random_samples" => Sampler::Random(n),
+                    _ if !square => {
+                        return Err(Error::Usage(format!(
+                            "-{name} places samples on a square grid: the count must be a perfect square \
+                             (4, 9, 16, ...), found {n}"
+                        )));
+                    }
+                    "uniform_samples" => Sampler::Uniform(n),
+                    _ => Sampler::Jittered(n),
+                };
+            }
+            "box_filter" | "tent_filter" | "gaussian_filter" => {
+                let what = if name == "gaussian_filter" {
+                    "a sigma"
+                } else {
+                    "a radius"
+                };
+                let r = w.float(what)?;
+                if r <= 0.0 || r > MAX_FILTER {
+                    return Err(Error::Usage(format!(
+                        "-{name}: {what} must be above 0 and at most {MAX_FILTER} pixels, found {r}"
+                    )));
+                }
+                a.filter = Some(match name.as_str() {
+                    "box_filter" => Filter::Box(r),
+                    "tent_filter" => Filter::Tent(r),
+                    _ => Filter::Gaussian(r),
+                });
+            }
+            "render_samples" | "render_filter" => {
+                let file = w.path("an image file and a zoom")?;
+                let zoom = w.uint("the zoom", 1, 64)?;
+                if name == "render_samples" {
+                    a.render_samples = Some((file, zoom));
+                } else {
+                    a.render_filter = Some((file, zoom));
+                }
+            }
+            "seed" => a.seed = w.uint("a seed", 0, u32::MAX)? as u64,
             "stats" => {}
             "threads" | "j" => a.threads = Some(w.uint("a thread count", 1, 1024)? as usize),
             "quiet" | "q" => a.quiet = true,

@@ -1,5 +1,5 @@
 //! `gridtrace contact-sheet`: runs every course command line (assignments 1
-//! to 6) and tiles all the images they write into one labelled PNG, so a
+//! to 7) and tiles all the images they write into one labelled PNG, so a
 //! person can review every course scene at a glance.
 
 use super::args::parse_render_args;
@@ -54,7 +54,7 @@ fn parse(words: &[String]) -> Result<SheetArgs> {
 /// (label, image path) for each distinct image, in command-file order.
 pub fn render_course(scenes: &Path, dir: &Path) -> Result<Vec<(String, PathBuf)>> {
     let mut images: Vec<(String, PathBuf)> = Vec::new();
-    for n in 1..=6 {
+    for n in 1..=7 {
         let commands = scenes.join(format!("assignment{n}/COMMANDS.txt"));
         let text = std::fs::read_to_string(&commands).map_err(|e| Error::file(&commands, e))?;
         let out_dir = dir.join(format!("assignment{n}"));
@@ -78,6 +78,12 @@ pub fn render_course(scenes: &Path, dir: &Path) -> Result<Vec<(String, PathBuf)>
             }
             if let Some(o) = args.normals.as_mut() {
                 redirect(o);
+            }
+            if let Some(r) = args.render_samples.as_mut() {
+                redirect(&mut r.0);
+            }
+            if let Some(r) = args.render_filter.as_mut() {
+                redirect(&mut r.0);
             }
             run_render(&RenderJob::from_args(args)?)?;
             for p in named {

@@ -65,7 +65,7 @@ pub const SUBCOMMANDS: &[SubcommandSpec] = &[
     ),
     sub(
         "contact-sheet --scenes DIR [-output F] [--keep DIR]",
-        "runs every course command line of assignments 1 to 6 and tiles their images, labelled, into one PNG",
+        "runs every course command line of assignments 1 to 7 and tiles their images, labelled, into one PNG",
     ),
 ];
 

@@ -6,8 +6,11 @@ use crate::accel::grid::check_resolution;
 use crate::accel::{self, AccelKind, BuildOptions, Structure};
 use crate::error::{Error, Result};
 use crate::image::{check_output_path, write_image};
+use crate::render::sampling::{filter_image, samples_image};
 use crate::render::visualize::{GridLook, render_grid};
-use crate::render::{Progress, ProgressMode, Scene, ShadingOptions, Tracer, render};
+use crate::render::{
+    Filter, Progress, ProgressMode, Sampling, Scene, ShadingOptions, SubSample, Tracer, render_sampled,
+};
 use crate::scene::{parse_scene_file, parse_scene_with_meshes};
 use crate::stats::{RenderSummary, format_block};
 use std::path::{Path, PathBuf};
@@ -49,6 +52,8 @@ impl RenderJob {
             .map(PathBuf::as_path)
             .chain(a.depth.iter().map(|d| d.2.as_path()))
             .chain(a.normals.iter().map(PathBuf::as_path))
+            .chain(a.render_samples.iter().map(|r| r.0.as_path()))
+            .chain(a.render_filter.iter().map(|r| r.0.as_path()))
             .collect()
     }
 
@@ -66,6 +71,15 @@ impl RenderJob {
             SceneSource::Demo => parse_scene_with_meshes(DEMO_SCENE, Path::new("demo.txt"), &[DEMO_MESH])?,
         };
         Scene::from_desc(desc)
+    }
+
+    /// The sampling the flags ask for.
+    pub fn sampling(&self) -> Sampling {
+        Sampling {
+            sampler: self.args.sampler,
+            filter: self.args.filter,
+            seed: self.args.seed,
+        }
     }
 
     pub fn shading(&self) -> ShadingOptions {
@@ -186,16 +200,40 @@ pub fn run_render(job: &RenderJob) -> Result<()> {
     } else {
         None
     };
-    let (frame, stats) = match (visualize, built.grid()) {
-        (Some(look), Some(g)) => pool.install(|| render_grid(&scene, g, look, width, height, &progress)),
+    let sampling = job.sampling();
+    let (frame, subs, stats) = match (visualize, built.grid()) {
+        (Some(look), Some(g)) => {
+            let (frame, stats) = pool.install(|| render_grid(&scene, g, look, width, height, &progress));
+            let centres: Vec<SubSample> = frame
+                .samples
+                .iter()
+                .map(|&sample| SubSample {
+                    offset: (0.5, 0.5),
+                    sample,
+                })
+                .collect();
+            (frame, centres, stats)
+        }
         (Some(_), None) => {
             return Err(Error::Usage(
                 "-visualize_grid needs a grid: add -grid nx ny nz (or -grid auto)".into(),
             ));
         }
-        (None, _) => pool.install(|| render(&scene, &tracer, width, height, &progress)),
+        (None, _) => pool.install(|| render_sampled(&scene, &tracer, (width, height), &sampling, &progress)),
     };
     let elapsed = start.elapsed();
+
+    if let Some((out, zoom)) = &a.render_samples {
+        let per_pixel = subs.len() / (width as usize * height as usize).max(1);
+        let (w, h, image) = samples_image(width, height, per_pixel.max(1), &subs, *zoom);
+        write_image(out, w, h, &image)?;
+    }
+    if let Some((out, zoom)) = &a.render_filter {
+        // Without a filter flag a pixel is the mean of its own samples: a
+        // box of half-side half a pixel.
+        let (w, h, image) = filter_image(width, height, a.filter.unwrap_or(Filter::Box(0.5)), *zoom);
+        write_image(out, w, h, &image)?;
+    }
 
     if let Some(out) = &a.output {
         write_image(out, width, height, &frame.colors())?;

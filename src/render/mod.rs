@@ -10,12 +10,14 @@ pub mod light;
 pub mod material;
 pub mod noise;
 pub mod progress;
+pub mod sampling;
 pub mod shade;
 pub mod visualize;
 
 pub use camera::Camera;
 pub use material::Materials;
 pub use progress::{Progress, ProgressMode};
+pub use sampling::{Filter, Sampler};
 pub use shade::{ShadingOptions, Tracer};
 
 use crate::error::{Error, Result};
@@ -87,6 +89,43 @@ pub struct Sample {
     pub normal: Vec3,
 }
 
+impl Sample {
+    /// What a ray that hits nothing shows before shading: black.
+    pub const MISS: Sample = Sample {
+        color: Vec3::ZERO,
+        t: None,
+        normal: Vec3::ZERO,
+    };
+}
+
+/// How each pixel is sampled and its samples turned back into a pixel.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Sampling {
+    pub sampler: Sampler,
+    /// `None`: the mean of the pixel's own samples.
+    pub filter: Option<Filter>,
+    /// Seeds the random and jittered samplers.
+    pub seed: u64,
+}
+
+impl Sampling {
+    /// One ray through each pixel's centre, the picture as it is without
+    /// any sampling flag.
+    pub const ONE: Sampling = Sampling {
+        sampler: Sampler::Center,
+        filter: None,
+        seed: 0,
+    };
+}
+
+/// One traced sample of a pixel: its offset inside the pixel (x to the
+/// right, y upwards, each in `[0, 1)`) and what its eye ray found.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SubSample {
+    pub offset: (f32, f32),
+    pub sample: Sample,
+}
+
 /// A rendered picture, rows from the top.
 #[derive(Clone, Debug)]
 pub struct Frame {
@@ -127,16 +166,36 @@ pub fn render_runs<F>(width: u32, height: u32, progress: &Progress, run: F) -> (
 where
     F: Fn(u32, u32, u32, &mut RayStats, &mut Vec<Sample>) + Sync,
 {
+    let (samples, stats) = render_tiles(width, height, 1, Sample::MISS, progress, run);
+    (Frame { width, height, samples }, stats)
+}
+
+/// The tiles of an image traced in parallel: `run(i0, i1, j_from_bottom,
+/// stats, out)` pushes `per_pixel` items for each pixel of `i0..i1` of row
+/// `j`, left to right. Returns the items in image order (rows from the
+/// top, `per_pixel` to a pixel) and the merged statistics.
+fn render_tiles<T, F>(
+    width: u32,
+    height: u32,
+    per_pixel: usize,
+    blank: T,
+    progress: &Progress,
+    run: F,
+) -> (Vec<T>, RayStats)
+where
+    T: Clone + Send,
+    F: Fn(u32, u32, u32, &mut RayStats, &mut Vec<T>) + Sync,
+{
     let tiles_x = width.div_ceil(TILE);
     let tiles_y = height.div_ceil(TILE);
-    let results: Vec<(Vec<Sample>, RayStats)> = (0..tiles_x * tiles_y)
+    let results: Vec<(Vec<T>, RayStats)> = (0..tiles_x * tiles_y)
         .into_par_iter()
         .map(|tile| {
             let (tx, ty) = (tile % tiles_x, tile / tiles_x);
             let (x0, y0) = (tx * TILE, ty * TILE);
             let (x1, y1) = ((x0 + TILE).min(width), (y0 + TILE).min(height));
             let mut stats = RayStats::default();
-            let mut out = Vec::with_capacity(((x1 - x0) * (y1 - y0)) as usize);
+            let mut out = Vec::with_capacity(((x1 - x0) * (y1 - y0)) as usize * per_pixel);
             for row in y0..y1 {
                 run(x0, x1, height - 1 - row, &mut stats, &mut out);
             }
@@ -146,24 +205,20 @@ where
         .collect();
     progress.finish();
 
-    let blank = Sample {
-        color: Vec3::ZERO,
-        t: None,
-        normal: Vec3::ZERO,
-    };
-    let mut samples = vec![blank; width as usize * height as usize];
+    let mut items = vec![blank; width as usize * height as usize * per_pixel];
     let mut total = RayStats::default();
     for (tile, (out, stats)) in results.into_iter().enumerate() {
         let tile = tile as u32;
         let (x0, y0) = ((tile % tiles_x) * TILE, (tile / tiles_x) * TILE);
-        let w = (x0 + TILE).min(width) - x0;
+        let w = ((x0 + TILE).min(width) - x0) as usize;
         for (k, s) in out.into_iter().enumerate() {
-            let (dx, dy) = (k as u32 % w, k as u32 / w);
-            samples[((y0 + dy) * width + x0 + dx) as usize] = s;
+            let (pixel, sub) = (k / per_pixel, k % per_pixel);
+            let (dx, dy) = ((pixel % w) as u32, (pixel / w) as u32);
+            items[((y0 + dy) * width + x0 + dx) as usize * per_pixel + sub] = s;
         }
         total.merge(&stats);
     }
-    (Frame { width, height, samples }, total)
+    (items, total)
 }
 
 /// Ray traces the scene through `tracer` (the normal render).
@@ -197,6 +252,81 @@ pub fn render(scene: &Scene, tracer: &Tracer, width: u32, height: u32, progress:
             out.push(sample(tracer.trace_eye(&eye_ray(i, j), tmin, paired, stats)));
         }
     })
+}
+
+/// Ray traces the scene with `sampling.sampler`'s samples in every pixel and
+/// reconstructs each pixel through `sampling.filter`. Returns the frame
+/// (each pixel's colour filtered, its depth and normal those of its first
+/// sample), every sample (rows from the top, `sampler.count()` to a pixel)
+/// and the statistics. [`Sampling::ONE`] gives exactly [`render`]'s frame.
+pub fn render_sampled(
+    scene: &Scene,
+    tracer: &Tracer,
+    (width, height): (u32, u32),
+    sampling: &Sampling,
+    progress: &Progress,
+) -> (Frame, Vec<SubSample>, RayStats) {
+    if sampling.sampler == Sampler::Center && sampling.filter.is_none() {
+        let (frame, stats) = render(scene, tracer, width, height, progress);
+        let subs = frame
+            .samples
+            .iter()
+            .map(|&sample| SubSample {
+                offset: (0.5, 0.5),
+                sample,
+            })
+            .collect();
+        return (frame, subs, stats);
+    }
+    let tmin = scene.camera.tmin();
+    let n = sampling.sampler.count() as usize;
+    let side = width.max(height) as f32;
+    let eye_ray = |i: u32, j: u32, (ox, oy): (f32, f32)| {
+        let x = (i as f32 + ox - width as f32 / 2.0) / side;
+        let y = (j as f32 + oy - height as f32 / 2.0) / side;
+        scene.camera.ray(x, y)
+    };
+    let sub = |offset, (color, hit): (Vec3, Option<(f32, Vec3)>)| SubSample {
+        offset,
+        sample: Sample {
+            color,
+            t: hit.map(|h| h.0),
+            normal: hit.map(|h| h.1).unwrap_or(Vec3::ZERO),
+        },
+    };
+    let blank = SubSample {
+        offset: (0.5, 0.5),
+        sample: Sample::MISS,
+    };
+    // A pixel's samples in pairs where the camera's rays share an origin,
+    // as `render` pairs neighbouring pixels; which samples pair depends on
+    // the sample index only.
+    let paired = scene.camera.rays_share_origin();
+    let (subs, stats) = render_tiles(width, height, n, blank, progress, |i0, i1, j, stats, out| {
+        for i in i0..i1 {
+            let pixel = (height - 1 - j) as u64 * width as u64 + i as u64;
+            let offset = |k: usize| sampling.sampler.offset(pixel, k as u32, sampling.seed);
+            let mut k = 0;
+            while paired && k + 1 < n {
+                let (oa, ob) = (offset(k), offset(k + 1));
+                let (a, b) = (eye_ray(i, j, oa), eye_ray(i, j, ob));
+                let [sa, sb] = tracer.trace_eye_pair([&a, &b], tmin, stats);
+                out.extend([sub(oa, sa), sub(ob, sb)]);
+                k += 2;
+            }
+            for k in k..n {
+                let o = offset(k);
+                out.push(sub(o, tracer.trace_eye(&eye_ray(i, j, o), tmin, paired, stats)));
+            }
+        }
+    });
+    let colors = sampling::reconstruct(width, height, n, &subs, sampling.filter);
+    let samples = colors
+        .into_iter()
+        .zip(subs.chunks(n))
+        .map(|(color, own)| Sample { color, ..own[0].sample })
+        .collect();
+    (Frame { width, height, samples }, subs, stats)
 }
 
 impl Frame {
