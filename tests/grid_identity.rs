@@ -460,8 +460,8 @@ proptest! {
     ) {
         let mut all = room(40.0);
         all.extend(prims);
-        let nested = Grid::build_nested(&build_world(&all), GridSpec::Auto, &NestPolicy::DEFAULT).unwrap();
-        prop_assert_eq!(nested.large_count(), 12, "the walls are kept out of the cells");
+        let nested = accel::build(&build_world(&all), AccelKind::Nested, &BuildOptions::default()).unwrap();
+        prop_assert_eq!(nested.grid().unwrap().large_count(), 12, "the walls are kept out of the cells");
         check_scene(&all, cells, &rays)?;
     }
 

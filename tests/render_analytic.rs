@@ -3,7 +3,8 @@
 //! sphere against the same sphere written without a transform; and the
 //! same bytes for any thread count.
 
-use gridtrace::accel::{Accelerator, Grid, Linear};
+use gridtrace::accel::grid::GridSpec;
+use gridtrace::accel::{self, AccelKind, Accelerator, BuildOptions, Linear};
 use gridtrace::render::{Frame, Progress, ProgressMode, Scene, ShadingOptions, Tracer, pixel_to_plane, render};
 use gridtrace::scene::parse_scene;
 use std::path::Path;
@@ -137,7 +138,12 @@ fn same_bytes_for_any_thread_count() {
     let desc =
         gridtrace::scene::parse_scene_with_meshes(&text, Path::new("demo.txt"), &[("demo_torus.obj", &mesh)]).unwrap();
     let s = Scene::from_desc(desc).unwrap();
-    let grid = Grid::build(&s.world, [12, 6, 9]).unwrap();
+    let options = BuildOptions {
+        grid: GridSpec::Cells([12, 6, 9]),
+        ..BuildOptions::default()
+    };
+    let grid = accel::build(&s.world, AccelKind::Grid, &options).unwrap();
+    let grid = grid.accel();
     let options = ShadingOptions {
         bounces: 4,
         min_weight: 0.01,
@@ -145,7 +151,7 @@ fn same_bytes_for_any_thread_count() {
     };
     let run = |threads: usize| {
         let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
-        let f = pool.install(|| frame_with(&s, &grid, 96, 72, options));
+        let f = pool.install(|| frame_with(&s, grid, 96, 72, options));
         gridtrace::image::to_rgb8(&f.colors())
     };
     let one = run(1);

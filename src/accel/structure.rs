@@ -216,10 +216,10 @@ pub fn build(world: &World, kind: AccelKind, options: &BuildOptions) -> Result<S
                 (AccelKind::Nested, None) => NestPolicy::DEFAULT,
                 _ => NestPolicy::FLAT,
             };
-            let mut grid = Grid::build_nested(world, options.grid, &policy)?;
-            if let Some(k) = options.kernel {
-                grid = grid.with_kernel(k);
-            }
+            let grid = match options.kernel {
+                Some(k) => Grid::build_for(world, options.grid, &policy, k)?,
+                None => Grid::build_nested(world, options.grid, &policy)?,
+            };
             Built::Grid(if options.mailbox { grid.with_mailbox() } else { grid })
         }
     };

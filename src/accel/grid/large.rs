@@ -12,7 +12,8 @@
 //! disjoint primitives, and the walk looks only for hits nearer than the
 //! list's.
 
-use super::packed::{CellQuery, CellRay, pack_block};
+use super::packed::pack_block;
+use super::query::{CellQuery, CellRay};
 use crate::accel::simd::Tri4;
 use crate::geometry::Aabb;
 use crate::stats::RayStats;

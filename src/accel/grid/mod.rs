@@ -26,11 +26,13 @@
 
 mod large;
 mod packed;
+mod query;
 mod walk;
 
 use large::LargePrims;
 pub use packed::NestPolicy;
-use packed::{CellQuery, CellRay, Level, WalkCode, WalkCounts};
+use packed::{Level, WalkCode};
+use query::{CellQuery, CellRay, WalkCounts};
 
 pub use walk::{CellStep, GridGeometry, GridWalk};
 
@@ -295,6 +297,16 @@ impl Grid {
     /// The copies this CPU runs, fastest first; a build picks the first.
     pub fn kernels() -> Vec<Kernel> {
         Kernel::runnable(&Self::KERNELS)
+    }
+
+    /// Builds the grid `policy` describes (see [`Grid::build_nested`]) for
+    /// the given copy of the cell walks, as [`crate::accel::Bvh::build_for`]
+    /// builds a BVH for one.
+    ///
+    /// # Panics
+    /// If the CPU does not run `kernel`.
+    pub fn build_for(world: &World, size: GridSpec, policy: &NestPolicy, kernel: Kernel) -> Result<Grid> {
+        Ok(Self::build_nested(world, size, policy)?.with_kernel(kernel))
     }
 
     /// The grid walked by the given copy of the cell walks, child grids
