@@ -288,3 +288,35 @@ fn a_closed_stdout_pipe_ends_the_process_quietly() {
         out.status
     );
 }
+
+/// Hostile input: a file that is not text is an error at its first bad
+/// byte, and Groups nested a hundred thousand deep are an error, never a
+/// stack overflow; both exit 2 and write nothing.
+#[test]
+fn binary_and_deeply_nested_scenes_are_located_errors() {
+    let dir = scratch_dir("hostile");
+    let run = |name: &str, bytes: &[u8]| {
+        std::fs::write(dir.join(name), bytes).unwrap();
+        let out = gridtrace(&["-input", name, "-output", "o.tga"], &dir);
+        let stderr = String::from_utf8_lossy(&out.stderr).into_owned();
+        assert_eq!(out.status.code(), Some(2), "{name}: {stderr}");
+        assert!(!dir.join("o.tga").exists(), "{name}: an image was written");
+        stderr
+    };
+    let stderr = run("binary.txt", b"Group {\n\x89PNG\r\n\x1a\n\x00\x00");
+    assert!(
+        stderr.contains("binary.txt:2:1: expected text, found the byte 0x89"),
+        "{stderr}"
+    );
+    let stderr = run("nul.txt", b"Materials { numMaterials 0 \x00 }");
+    assert!(
+        stderr.contains("nul.txt:1:28: expected text, found a NUL byte"),
+        "{stderr}"
+    );
+    let mut deep = String::from("Materials { numMaterials 1 PhongMaterial { } } Group { numObjects 1 MaterialIndex 0 ");
+    deep += &"Group { numObjects 1 ".repeat(100_000);
+    deep += "Sphere { center 0 0 0 radius 1 }";
+    deep += &" }".repeat(100_001);
+    let stderr = run("deep.txt", deep.as_bytes());
+    assert!(stderr.contains("nest 1000 deep at most"), "{stderr}");
+}

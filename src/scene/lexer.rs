@@ -5,6 +5,38 @@
 //! non-whitespace bytes: braces must stand apart (`Group{` is one token), and
 //! there is no comment syntax.
 
+use crate::error::{Error, Location, Result};
+use std::path::Path;
+
+/// The bytes of a text input file as text: UTF-8 without NUL bytes. A file
+/// that is not text (a binary, a picture given by mistake) is an error at
+/// the line and column of its first offending byte.
+pub fn text_of<'a>(bytes: &'a [u8], path: &Path) -> Result<&'a str> {
+    let (valid, found) = match std::str::from_utf8(bytes) {
+        Ok(text) => match text.find('\0') {
+            None => return Ok(text),
+            Some(at) => (at, "a NUL byte".to_string()),
+        },
+        Err(e) => (
+            e.valid_up_to(),
+            format!("the byte 0x{:02x}, which is not UTF-8", bytes[e.valid_up_to()]),
+        ),
+    };
+    // Everything before the bad byte is valid text: count lines and
+    // characters there.
+    let before = std::str::from_utf8(&bytes[..valid]).unwrap_or_default();
+    let line = before.matches('\n').count() as u32 + 1;
+    let column = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) as u32 + 1;
+    Err(Error::Parse {
+        location: Location {
+            file: path.to_path_buf(),
+            line,
+            column,
+        },
+        message: format!("expected text, found {found}"),
+    })
+}
+
 /// One word of the input with its 1-based line and column.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Token<'a> {

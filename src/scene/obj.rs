@@ -20,8 +20,7 @@ use std::path::Path;
 
 pub fn read_obj_file(path: &Path) -> Result<Mesh> {
     let bytes = std::fs::read(path).map_err(|e| Error::file(path, e))?;
-    let text = String::from_utf8_lossy(&bytes);
-    parse_obj(&text, path)
+    parse_obj(super::lexer::text_of(&bytes, path)?, path)
 }
 
 /// Statements that carry nothing a flat-shaded ray tracer uses.

@@ -9,7 +9,7 @@
 //! says what was expected and what was found.
 
 use super::desc::*;
-use super::lexer::{Token, tokenize};
+use super::lexer::{Token, text_of, tokenize};
 use super::obj;
 use crate::error::{Error, Location, Result};
 use glam::{Mat4, Vec3};
@@ -19,8 +19,8 @@ use std::sync::Arc;
 
 /// Reads and parses a scene file; OBJ meshes are loaded as they are met.
 pub fn parse_scene_file(path: &Path) -> Result<SceneDesc> {
-    let text = std::fs::read_to_string(path).map_err(|e| Error::file(path, e))?;
-    parse_scene(&text, path)
+    let bytes = std::fs::read(path).map_err(|e| Error::file(path, e))?;
+    parse_scene(text_of(&bytes, path)?, path)
 }
 
 /// Parses scene text; `path` names the file in messages, and its folder is
@@ -41,10 +41,14 @@ pub fn parse_scene_with_meshes(text: &str, path: &Path, embedded: &[(&str, &str)
         scene_dir: path.parent().map(Path::to_path_buf).unwrap_or_default(),
         current_material: None,
         meshes: HashMap::new(),
+        depth: 0,
         embedded,
     };
     parser.scene()
 }
+
+/// Deepest nesting of Groups and Transforms a scene may have.
+pub const MAX_NESTING: u32 = 1000;
 
 struct Parser<'a> {
     tokens: Vec<Token<'a>>,
@@ -56,6 +60,8 @@ struct Parser<'a> {
     current_material: Option<usize>,
     /// Meshes already read, so a file used by several objects is read once.
     meshes: HashMap<String, Arc<Mesh>>,
+    /// Groups and Transforms open around the object being read.
+    depth: u32,
     embedded: &'a [(&'a str, &'a str)],
 }
 
@@ -493,7 +499,26 @@ impl<'a> Parser<'a> {
         }
     }
 
+    /// An object; Groups and Transforms nest at most [`MAX_NESTING`] deep,
+    /// so a hostile file cannot overflow the stack of the parser, the
+    /// flattening or the tree's drop.
     fn object(&mut self, materials: usize) -> Result<ObjectDesc> {
+        if !matches!(self.peek(), Some("Group" | "Transform")) {
+            return self.object_here(materials);
+        }
+        if self.depth >= MAX_NESTING {
+            return Err(self.error_at(
+                self.pos,
+                format!("Groups and Transforms nest {MAX_NESTING} deep at most"),
+            ));
+        }
+        self.depth += 1;
+        let object = self.object_here(materials);
+        self.depth -= 1;
+        object
+    }
+
+    fn object_here(&mut self, materials: usize) -> Result<ObjectDesc> {
         match self.peek() {
             Some("Group") => self.group(materials),
             Some("Sphere") => {
@@ -868,5 +893,31 @@ mod tests {
         ));
         assert!(e.contains("expected a transform operation or an object"), "{e}");
         assert!(err("Group {").contains("t.txt:1:"), "the end of the file is located");
+    }
+
+    /// Nesting far past the limit is an error, not a stack overflow; at the
+    /// limit a scene still parses.
+    #[test]
+    fn deep_nesting_is_an_error_not_a_crash() {
+        let nest = |n: usize| {
+            let mut text = format!("{ONE_MATERIAL} Group {{ numObjects 1 MaterialIndex 0 ");
+            text += &"Transform { Translate 0 0 0 Group { numObjects 1 ".repeat(n);
+            text += "Sphere { center 0 0 0 radius 1 }";
+            text += &" } }".repeat(n);
+            text + " }"
+        };
+        let e = err(&nest(100_000));
+        assert!(e.contains("nest 1000 deep at most"), "{e}");
+        assert!(parse(&nest(MAX_NESTING as usize / 2 - 1)).is_ok());
+    }
+
+    #[test]
+    fn a_file_that_is_not_text_is_located() {
+        let path = Path::new("b.txt");
+        let e = text_of(b"Group {\n  \xff\xfe }", path).unwrap_err().to_string();
+        assert_eq!(e, "b.txt:2:3: expected text, found the byte 0xff, which is not UTF-8");
+        let e = text_of(b"ab\0c", path).unwrap_err().to_string();
+        assert_eq!(e, "b.txt:1:3: expected text, found a NUL byte");
+        assert_eq!(text_of("caf\u{e9} ok".as_bytes(), path).unwrap(), "caf\u{e9} ok");
     }
 }
