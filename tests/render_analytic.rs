@@ -3,6 +3,7 @@
 //! sphere against the same sphere written without a transform; and the
 //! same bytes for any thread count.
 
+use glam::Vec3;
 use gridtrace::accel::grid::GridSpec;
 use gridtrace::accel::{self, AccelKind, Accelerator, BuildOptions, Linear};
 use gridtrace::render::{Frame, Progress, ProgressMode, Scene, ShadingOptions, Tracer, pixel_to_plane, render};
@@ -215,4 +216,65 @@ fn one_centre_sample_is_the_plain_render() {
     };
     let (one, _, _) = render_sampled(&s, &tracer, (31, 17), &uniform, &progress);
     assert_eq!(plain.colors(), one.colors());
+}
+
+/// An unoccluded QuadLight over a white plane: each pixel is the mean over
+/// the light of what a point light there would give, which a fine
+/// midpoint rule integrates; 1,024 stratified samples come within 1%.
+/// Every structure renders the same picture, and any thread count the
+/// same bytes.
+#[test]
+fn quad_light_matches_the_integral_and_every_structure() {
+    use gridtrace::render::{Progress, ProgressMode, Tracer, render};
+    let s = scene(
+        "OrthographicCamera { center 0 5 0 direction 0 -1 0 up 0 0 -1 size 4 }
+         Lights { numLights 1 QuadLight { corner -1 2 -1 edge1 2 0 0 edge2 0 0 2 color 0.5 0.5 0.5 } }
+         Materials { numMaterials 1 PhongMaterial { diffuseColor 1 1 1 } }
+         Group { numObjects 2 MaterialIndex 0 Plane { normal 0 1 0 offset 0 }
+                 Sphere { center 0 -5 0 radius 1 } }",
+    );
+    let (w, h) = (8u32, 8u32);
+    let options = ShadingOptions {
+        light_samples: 1024,
+        ..ShadingOptions::default()
+    };
+    let progress = Progress::new(ProgressMode::Quiet, 1);
+    let frame_of = |accel: &dyn Accelerator, threads: usize| {
+        let tracer = Tracer::new(&s, accel, options);
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        pool.install(|| render(&s, &tracer, w, h, &progress)).0
+    };
+    let frame = frame_of(&Linear, 1);
+    for row in 0..h {
+        for i in 0..w {
+            let j = h - 1 - row;
+            let x = (i as f32 + 0.5 - w as f32 / 2.0) / w as f32 * 4.0;
+            let z = -((j as f32 + 0.5 - h as f32 / 2.0) / h as f32 * 4.0);
+            let k = 400;
+            let mut sum = 0.0f64;
+            for a in 0..k {
+                for b in 0..k {
+                    let q = Vec3::new(
+                        -1.0 + 2.0 * (a as f32 + 0.5) / k as f32,
+                        2.0,
+                        -1.0 + 2.0 * (b as f32 + 0.5) / k as f32,
+                    );
+                    let l = q - Vec3::new(x, 0.0, z);
+                    sum += (l.y / l.length()) as f64;
+                }
+            }
+            let expected = 0.5 * sum / (k * k) as f64;
+            let got = frame.samples[(row * w + i) as usize].color.x as f64;
+            assert!(
+                (got - expected).abs() <= 0.01 * expected,
+                "pixel ({i}, {j}): {got} against {expected}"
+            );
+        }
+    }
+    let colors = frame.colors();
+    assert_eq!(frame_of(&Linear, 3).colors(), colors, "thread count");
+    for kind in [AccelKind::Grid, AccelKind::Nested, AccelKind::Bvh] {
+        let built = accel::build(&s.world, kind, &BuildOptions::default()).unwrap();
+        assert_eq!(frame_of(built.accel(), 2).colors(), colors, "{kind:?}");
+    }
 }

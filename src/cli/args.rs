@@ -121,6 +121,11 @@ pub const FLAGS: &[FlagSpec] = &[
         "image of the filter's weights around the centre pixel",
     ),
     flag(
+        "light_samples",
+        "<n>",
+        "shadow samples per shading point for each QuadLight (default 1); stratified where n is a square",
+    ),
+    flag(
         "seed",
         "<n>",
         "seed of the random and jittered samples (default 0); the same seed, the same image",
@@ -192,6 +197,8 @@ pub struct RenderArgs {
     /// `-box_filter` and its kin.
     pub filter: Option<Filter>,
     pub seed: u64,
+    /// `-light_samples`: shadow samples per area light and shading point.
+    pub light_samples: u32,
     /// `-render_samples file zoom`.
     pub render_samples: Option<(PathBuf, u32)>,
     /// `-render_filter file zoom`.
@@ -222,6 +229,7 @@ impl Default for RenderArgs {
             sampler: Sampler::Center,
             filter: None,
             seed: 0,
+            light_samples: 1,
             render_samples: None,
             render_filter: None,
             quiet: false,
@@ -339,6 +347,7 @@ pub fn parse_render_args(words: &[String]) -> Result<RenderArgs> {
                 }
             }
             "seed" => a.seed = w.uint("a seed", 0, u32::MAX)? as u64,
+            "light_samples" => a.light_samples = w.uint("a sample count", 1, MAX_SAMPLES)?,
             "stats" => {}
             "threads" | "j" => a.threads = Some(w.uint("a thread count", 1, 1024)? as usize),
             "quiet" | "q" => a.quiet = true,

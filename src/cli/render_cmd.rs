@@ -88,6 +88,7 @@ impl RenderJob {
             shade_back: self.args.shade_back,
             bounces: self.args.bounces,
             min_weight: self.args.weight,
+            light_samples: self.args.light_samples,
         }
     }
 }

@@ -12,8 +12,28 @@ pub struct Illumination {
     pub distance: f32,
 }
 
-pub fn illuminate(light: &LightDesc, p: Vec3) -> Illumination {
+/// What `light` sends to `p`; an area light from its point at `(s, t)` of
+/// its parallelogram.
+pub fn illuminate(light: &LightDesc, p: Vec3, (s, t): (f32, f32)) -> Illumination {
     match *light {
+        LightDesc::Quad {
+            corner,
+            edge1,
+            edge2,
+            color,
+            attenuation,
+        } => {
+            let position = corner + s * edge1 + t * edge2;
+            illuminate(
+                &LightDesc::Point {
+                    position,
+                    color,
+                    attenuation,
+                },
+                p,
+                (s, t),
+            )
+        }
         LightDesc::Directional { direction, color } => Illumination {
             to_light: -direction,
             color,
@@ -49,7 +69,7 @@ mod tests {
             color: Vec3::ONE,
             attenuation: Vec3::new(0.0, 0.5, 0.25),
         };
-        let i = illuminate(&light, Vec3::ZERO);
+        let i = illuminate(&light, Vec3::ZERO, (0.5, 0.5));
         assert_eq!(i.to_light, Vec3::Y);
         assert_eq!(i.distance, 4.0);
         assert!((i.color - Vec3::splat(1.0 / 6.0)).length() < 1e-6);
@@ -61,7 +81,7 @@ mod tests {
             direction: Vec3::NEG_Y,
             color: Vec3::ONE,
         };
-        let i = illuminate(&light, Vec3::new(5.0, 5.0, 5.0));
+        let i = illuminate(&light, Vec3::new(5.0, 5.0, 5.0), (0.5, 0.5));
         assert_eq!(i.to_light, Vec3::Y);
         assert!(i.distance.is_infinite());
     }

@@ -17,7 +17,7 @@ pub mod visualize;
 pub use camera::Camera;
 pub use material::Materials;
 pub use progress::{Progress, ProgressMode};
-pub use sampling::{Filter, Sampler};
+pub use sampling::{Filter, SampleRng, Sampler};
 pub use shade::{ShadingOptions, Tracer};
 
 use crate::error::{Error, Result};
@@ -240,16 +240,25 @@ pub fn render(scene: &Scene, tracer: &Tracer, width: u32, height: u32, progress:
     // pairing camera's odd pixel out is found as a pair finds each of its
     // rays, so no ray's statistics depend on its row's width.
     let paired = scene.camera.rays_share_origin();
+    // Each pixel's random numbers (an area light's samples) are its own.
+    let rng = |i: u32, j: u32| SampleRng::new(0, (height - 1 - j) as u64 * width as u64 + i as u64, 0);
     render_runs(width, height, progress, |i0, i1, j, stats, out| {
         let mut i = i0;
         while paired && i + 1 < i1 {
             let (a, b) = (eye_ray(i, j), eye_ray(i + 1, j));
-            let [sa, sb] = tracer.trace_eye_pair([&a, &b], tmin, stats);
+            let (mut ra, mut rb) = (rng(i, j), rng(i + 1, j));
+            let [sa, sb] = tracer.trace_eye_pair([&a, &b], tmin, [&mut ra, &mut rb], stats);
             out.extend([sample(sa), sample(sb)]);
             i += 2;
         }
         for i in i..i1 {
-            out.push(sample(tracer.trace_eye(&eye_ray(i, j), tmin, paired, stats)));
+            out.push(sample(tracer.trace_eye(
+                &eye_ray(i, j),
+                tmin,
+                paired,
+                &mut rng(i, j),
+                stats,
+            )));
         }
     })
 }
@@ -266,7 +275,7 @@ pub fn render_sampled(
     sampling: &Sampling,
     progress: &Progress,
 ) -> (Frame, Vec<SubSample>, RayStats) {
-    if sampling.sampler == Sampler::Center && sampling.filter.is_none() {
+    if sampling.sampler == Sampler::Center && sampling.filter.is_none() && sampling.seed == 0 {
         let (frame, stats) = render(scene, tracer, width, height, progress);
         let subs = frame
             .samples
@@ -306,17 +315,22 @@ pub fn render_sampled(
         for i in i0..i1 {
             let pixel = (height - 1 - j) as u64 * width as u64 + i as u64;
             let offset = |k: usize| sampling.sampler.offset(pixel, k as u32, sampling.seed);
+            let rng = |k: usize| SampleRng::new(sampling.seed, pixel, k as u32);
             let mut k = 0;
             while paired && k + 1 < n {
                 let (oa, ob) = (offset(k), offset(k + 1));
                 let (a, b) = (eye_ray(i, j, oa), eye_ray(i, j, ob));
-                let [sa, sb] = tracer.trace_eye_pair([&a, &b], tmin, stats);
+                let (mut ra, mut rb) = (rng(k), rng(k + 1));
+                let [sa, sb] = tracer.trace_eye_pair([&a, &b], tmin, [&mut ra, &mut rb], stats);
                 out.extend([sub(oa, sa), sub(ob, sb)]);
                 k += 2;
             }
             for k in k..n {
                 let o = offset(k);
-                out.push(sub(o, tracer.trace_eye(&eye_ray(i, j, o), tmin, paired, stats)));
+                out.push(sub(
+                    o,
+                    tracer.trace_eye(&eye_ray(i, j, o), tmin, paired, &mut rng(k), stats),
+                ));
             }
         }
     });

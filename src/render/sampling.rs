@@ -105,6 +105,50 @@ impl Filter {
     }
 }
 
+/// The random numbers of one sample's ray tree: the pixel offset takes
+/// dimensions 0 and 1, and every later use (an area light's samples, in
+/// the order the tree is shaded) takes the next ones, so each sample's
+/// numbers are its own and the same on every run.
+#[derive(Clone, Copy, Debug)]
+pub struct SampleRng {
+    seed: u64,
+    pixel: u64,
+    sample: u32,
+    next_dim: u32,
+}
+
+impl SampleRng {
+    pub fn new(seed: u64, pixel: u64, sample: u32) -> Self {
+        SampleRng {
+            seed,
+            pixel,
+            sample,
+            next_dim: 2,
+        }
+    }
+
+    /// The next two numbers in `[0, 1)`.
+    pub fn next2(&mut self) -> (f32, f32) {
+        let d = self.next_dim;
+        self.next_dim += 2;
+        (
+            unit_random(self.seed, self.pixel, self.sample, d),
+            unit_random(self.seed, self.pixel, self.sample, d + 1),
+        )
+    }
+}
+
+/// Point `m` of `n` over the unit square: jittered in a √n x √n grid where
+/// `n` is a perfect square, uniformly at random otherwise.
+pub fn stratified(m: u32, n: u32, (u, v): (f32, f32)) -> (f32, f32) {
+    let side = n.isqrt();
+    if side * side != n {
+        return (u, v);
+    }
+    let (a, b) = ((m % side) as f32, (m / side) as f32);
+    ((a + u) / side as f32, (b + v) / side as f32)
+}
+
 /// A number in `[0, 1)` that depends only on its four arguments: the
 /// seed, the pixel, the sample and the dimension (0 for x, 1 for y).
 /// SplitMix64's finaliser over a mix of the four, so neighbouring pixels

@@ -1,8 +1,9 @@
 //! The recursive tracer: local Phong shading with shadows, then reflection
 //! and refraction (docs/scene-format.md, "Shading").
 
-use super::light::illuminate;
+use super::light::{Illumination, illuminate};
 use super::material::Materials;
+use super::sampling::{SampleRng, stratified};
 use crate::accel::Accelerator;
 use crate::geometry::Ray;
 use crate::scene::LightDesc;
@@ -19,6 +20,9 @@ pub struct ShadingOptions {
     pub bounces: u32,
     /// Rays whose accumulated weight falls below this are not cast (`-weight`).
     pub min_weight: f32,
+    /// Shadow samples per shading point for each area light
+    /// (`-light_samples`).
+    pub light_samples: u32,
 }
 
 impl Default for ShadingOptions {
@@ -28,6 +32,7 @@ impl Default for ShadingOptions {
             shade_back: false,
             bounces: 0,
             min_weight: 0.0,
+            light_samples: 1,
         }
     }
 }
@@ -81,12 +86,30 @@ pub fn refract(d: Vec3, normal: Vec3, current_ior: f32, material_ior: f32) -> Op
     Some((t.normalize(), eta_t))
 }
 
+/// Where a secondary ray stands in its tree: how deep, its weight, and the
+/// index of refraction of the medium it travels in.
+#[derive(Clone, Copy, Debug)]
+pub struct Bounce {
+    pub depth: u32,
+    pub weight: f32,
+    pub ior: f32,
+}
+
+impl Bounce {
+    /// An eye ray's.
+    pub const EYE: Bounce = Bounce {
+        depth: 0,
+        weight: 1.0,
+        ior: 1.0,
+    };
+}
+
 impl Tracer<'_> {
     /// Traces a ray and returns its colour; counts it as a non-shadow ray.
-    pub fn trace(&self, ray: &Ray, tmin: f32, depth: u32, weight: f32, ior: f32, stats: &mut RayStats) -> Vec3 {
+    pub fn trace(&self, ray: &Ray, tmin: f32, at: Bounce, rng: &mut SampleRng, stats: &mut RayStats) -> Vec3 {
         stats.non_shadow_rays += 1;
         match self.accel.intersect(self.world, ray, tmin, f32::INFINITY, stats) {
-            Some(hit) => self.shade(ray, &hit, depth, weight, ior, stats),
+            Some(hit) => self.shade(ray, &hit, at, rng, stats),
             None => self.background,
         }
     }
@@ -96,7 +119,14 @@ impl Tracer<'_> {
     /// ([`Tracer::trace_eye_pair`]), so this one is found as a pair finds
     /// each of its rays ([`crate::accel::Accelerator::intersect_eye`]) and
     /// its hit and statistics do not depend on its neighbours.
-    pub fn trace_eye(&self, ray: &Ray, tmin: f32, pairable: bool, stats: &mut RayStats) -> (Vec3, Option<(f32, Vec3)>) {
+    pub fn trace_eye(
+        &self,
+        ray: &Ray,
+        tmin: f32,
+        pairable: bool,
+        rng: &mut SampleRng,
+        stats: &mut RayStats,
+    ) -> (Vec3, Option<(f32, Vec3)>) {
         stats.non_shadow_rays += 1;
         let inf = f32::INFINITY;
         let hit = if pairable {
@@ -104,30 +134,47 @@ impl Tracer<'_> {
         } else {
             self.accel.intersect(self.world, ray, tmin, inf, stats)
         };
-        self.shade_eye(ray, hit, stats)
+        self.shade_eye(ray, hit, rng, stats)
     }
 
     /// [`Tracer::trace_eye`] for two eye rays, their hits found together
     /// ([`crate::accel::Accelerator::intersect_pair`]); the same colours,
     /// hits and statistics as two calls.
-    pub fn trace_eye_pair(&self, rays: [&Ray; 2], tmin: f32, stats: &mut RayStats) -> [(Vec3, Option<(f32, Vec3)>); 2] {
+    pub fn trace_eye_pair(
+        &self,
+        rays: [&Ray; 2],
+        tmin: f32,
+        rngs: [&mut SampleRng; 2],
+        stats: &mut RayStats,
+    ) -> [(Vec3, Option<(f32, Vec3)>); 2] {
         stats.non_shadow_rays += 2;
         let inf = f32::INFINITY;
         let [a, b] = self.accel.intersect_pair(self.world, rays, [tmin; 2], [inf; 2], stats);
-        [self.shade_eye(rays[0], a, stats), self.shade_eye(rays[1], b, stats)]
+        let [ra, rb] = rngs;
+        [
+            self.shade_eye(rays[0], a, ra, stats),
+            self.shade_eye(rays[1], b, rb, stats),
+        ]
     }
 
-    fn shade_eye(&self, ray: &Ray, hit: Option<Hit>, stats: &mut RayStats) -> (Vec3, Option<(f32, Vec3)>) {
+    fn shade_eye(
+        &self,
+        ray: &Ray,
+        hit: Option<Hit>,
+        rng: &mut SampleRng,
+        stats: &mut RayStats,
+    ) -> (Vec3, Option<(f32, Vec3)>) {
         match hit {
             Some(hit) => {
                 let normal = self.world.normal_at(&hit, ray);
-                (self.shade(ray, &hit, 0, 1.0, 1.0, stats), Some((hit.t, normal)))
+                (self.shade(ray, &hit, Bounce::EYE, rng, stats), Some((hit.t, normal)))
             }
             None => (self.background, None),
         }
     }
 
-    fn shade(&self, ray: &Ray, hit: &Hit, depth: u32, weight: f32, ior: f32, stats: &mut RayStats) -> Vec3 {
+    fn shade(&self, ray: &Ray, hit: &Hit, at: Bounce, rng: &mut SampleRng, stats: &mut RayStats) -> Vec3 {
+        let Bounce { depth, weight, ior } = at;
         let p = ray.at(hit.t);
         let d = ray.direction();
         let geometric = self.world.normal_at(hit, ray);
@@ -141,22 +188,42 @@ impl Tracer<'_> {
         let view = -d;
 
         let mut color = self.ambient * surface.diffuse;
-        for light in self.lights {
-            let lit = illuminate(light, p);
+        // What one light point sends to `p`: nothing when shadowed, else
+        // its diffuse and specular light.
+        let direct = |lit: Illumination, stats: &mut RayStats| {
             if self.options.shadows {
                 stats.shadow_rays += 1;
                 let shadow = Ray::new(offset_origin(p, geometric, lit.to_light), lit.to_light);
                 if self.accel.occluded(self.world, &shadow, 0.0, lit.distance, stats) {
-                    continue;
+                    return None;
                 }
             }
             let n_dot_l = n.dot(lit.to_light);
             // Both terms are gated on the light being in front of the
             // surface (the course's OpenGL default).
-            if n_dot_l > 0.0 {
-                color += lit.color * surface.diffuse * n_dot_l;
+            (n_dot_l > 0.0).then(|| {
                 let h = (lit.to_light + view).normalize_or_zero();
-                color += lit.color * self.materials.specular(material, p, n.dot(h).max(0.0));
+                (
+                    lit.color * surface.diffuse * n_dot_l,
+                    lit.color * self.materials.specular(material, p, n.dot(h).max(0.0)),
+                )
+            })
+        };
+        for light in self.lights {
+            if let LightDesc::Quad { .. } = light {
+                // The mean over the light's points, stratified.
+                let n_samples = self.options.light_samples.max(1);
+                let mut sum = Vec3::ZERO;
+                for m in 0..n_samples {
+                    let st = stratified(m, n_samples, rng.next2());
+                    if let Some((diffuse, specular)) = direct(illuminate(light, p, st), stats) {
+                        sum += diffuse + specular;
+                    }
+                }
+                color += sum / n_samples as f32;
+            } else if let Some((diffuse, specular)) = direct(illuminate(light, p, (0.5, 0.5)), stats) {
+                color += diffuse;
+                color += specular;
             }
         }
 
@@ -166,7 +233,12 @@ impl Tracer<'_> {
                 if w >= self.options.min_weight {
                     let r = reflect(d, geometric);
                     let child = Ray::new(offset_origin(p, geometric, r), r);
-                    color += surface.reflective * self.trace(&child, 0.0, depth + 1, w, ior, stats);
+                    let next = Bounce {
+                        depth: depth + 1,
+                        weight: w,
+                        ior,
+                    };
+                    color += surface.reflective * self.trace(&child, 0.0, next, rng, stats);
                 }
             }
             if surface.transparent != Vec3::ZERO {
@@ -175,7 +247,12 @@ impl Tracer<'_> {
                     && let Some((t, new_ior)) = refract(d, geometric, ior, surface.index_of_refraction)
                 {
                     let child = Ray::new(offset_origin(p, geometric, t), t);
-                    color += surface.transparent * self.trace(&child, 0.0, depth + 1, w, new_ior, stats);
+                    let next = Bounce {
+                        depth: depth + 1,
+                        weight: w,
+                        ior: new_ior,
+                    };
+                    color += surface.transparent * self.trace(&child, 0.0, next, rng, stats);
                 }
             }
         }

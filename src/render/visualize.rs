@@ -69,7 +69,7 @@ pub fn render_grid(
             let p = ray.at(step.t_enter);
             let mut color = scene.ambient * base;
             for light in &scene.lights {
-                let lit = illuminate(light, p);
+                let lit = illuminate(light, p, (0.5, 0.5));
                 color += lit.color * base * normal.dot(lit.to_light).max(0.0);
             }
             return Sample {

@@ -64,6 +64,16 @@ pub enum LightDesc {
         /// Constant, linear and quadratic coefficients.
         attenuation: Vec3,
     },
+    /// An area light: the parallelogram `corner + s * edge1 + t * edge2`
+    /// for `s, t` in `[0, 1]`, lighting a point as the mean of the point
+    /// lights of its points would.
+    Quad {
+        corner: Vec3,
+        edge1: Vec3,
+        edge2: Vec3,
+        color: Vec3,
+        attenuation: Vec3,
+    },
 }
 
 #[derive(Clone, Copy, Debug, PartialEq)]

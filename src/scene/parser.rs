@@ -284,13 +284,41 @@ impl<'a> Parser<'a> {
                         attenuation,
                     }
                 }
+                Some("QuadLight") => {
+                    self.pos += 1;
+                    self.expect("{")?;
+                    let corner = self.field_vec3("corner")?;
+                    let at = self.pos;
+                    let edge1 = self.field_vec3("edge1")?;
+                    let edge2 = self.field_vec3("edge2")?;
+                    if edge1.cross(edge2).length_squared() == 0.0 {
+                        return Err(self.error_at(
+                            at,
+                            "a QuadLight's edges must span a parallelogram: neither zero nor parallel".into(),
+                        ));
+                    }
+                    let color = self.field_vec3("color")?;
+                    let attenuation = if self.peek() == Some("attenuation") {
+                        self.field_vec3("attenuation")?
+                    } else {
+                        Vec3::new(1.0, 0.0, 0.0)
+                    };
+                    self.expect("}")?;
+                    LightDesc::Quad {
+                        corner,
+                        edge1,
+                        edge2,
+                        color,
+                        attenuation,
+                    }
+                }
                 Some("}") => {
                     return Err(self.error_at(
                         self.pos,
                         format!("numLights is {n} but only {} lights were given", lights.len()),
                     ));
                 }
-                _ => return Err(self.expected("DirectionalLight or PointLight")),
+                _ => return Err(self.expected("DirectionalLight, PointLight or QuadLight")),
             });
         }
         if self.peek() != Some("}") {
@@ -785,6 +813,15 @@ mod tests {
         let s = parse("Lights { numLights 1 PointLight { position 1 2 3 color 1 0 0 } }").unwrap();
         assert!(matches!(s.lights[0], LightDesc::Point { attenuation, .. } if attenuation == Vec3::X));
         assert!(err("Lights { numLights 2 DirectionalLight { direction 0 -1 0 color 1 1 1 } }").contains("t.txt:1:"));
+        let s = parse("Lights { numLights 1 QuadLight { corner 0 2 0 edge1 1 0 0 edge2 0 0 1 color 1 1 1 } }").unwrap();
+        assert!(
+            matches!(s.lights[0], LightDesc::Quad { edge2, attenuation, .. } if edge2 == Vec3::Z && attenuation == Vec3::X)
+        );
+        let e = err("Lights { numLights 1 QuadLight { corner 0 2 0 edge1 1 0 0 edge2 2 0 0 color 1 1 1 } }");
+        assert!(
+            e.starts_with("t.txt:1:47: a QuadLight's edges must span a parallelogram"),
+            "{e}"
+        );
     }
 
     #[test]
