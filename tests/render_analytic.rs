@@ -278,3 +278,27 @@ fn quad_light_matches_the_integral_and_every_structure() {
         assert_eq!(frame_of(built.accel(), 2).colors(), colors, "{kind:?}");
     }
 }
+
+/// A thin lens: a plane in focus renders as through the pinhole (the lens
+/// rays meet where the pinhole ray does, so only pixels on a checker edge
+/// may differ), the same plane out of focus does not, and `lensRadius 0`
+/// is the pinhole byte for byte.
+#[test]
+fn the_plane_in_focus_renders_as_through_the_pinhole() {
+    let at = |lens: &str| {
+        scene(&format!(
+            "PerspectiveCamera {{ center 0 0 5 direction 0 0 -1 up 0 1 0 angle 40 {lens} }}
+             Materials {{ numMaterials 3 PhongMaterial {{ diffuseColor 1 0 0 }} PhongMaterial {{ diffuseColor 0 0 1 }}
+                 Checkerboard {{ Transform {{ UniformScale 2 }} materialIndex 0 materialIndex 1 }} }}
+             Group {{ numObjects 1 MaterialIndex 2 Plane {{ normal 0 0 1 offset 0 }} }}"
+        ))
+    };
+    let colors = |s: &Scene| gridtrace::image::to_rgb8(&frame(s, 64, 64).colors());
+    let pinhole = colors(&at(""));
+    assert_eq!(colors(&at("lensRadius 0 focusDistance 3")), pinhole);
+    let differing = |img: Vec<u8>| img.chunks(3).zip(pinhole.chunks(3)).filter(|(a, b)| a != b).count();
+    let in_focus = differing(colors(&at("lensRadius 0.3 focusDistance 5")));
+    assert!(in_focus <= 64 * 64 * 3 / 100, "{in_focus} pixels differ in focus");
+    let blurred = differing(colors(&at("lensRadius 0.3 focusDistance 2")));
+    assert!(blurred > 64 * 64 / 10, "only {blurred} pixels differ out of focus");
+}

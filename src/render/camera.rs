@@ -20,8 +20,13 @@ pub struct Camera {
 enum Projection {
     /// World-space side of the image plane along the image's larger side.
     Orthographic { size: f32 },
-    /// tan(angle / 2), the angle spanning the image's larger side.
-    Perspective { tan_half: f32 },
+    /// tan(angle / 2), the angle spanning the image's larger side; a thin
+    /// lens's radius (0 for a pinhole) and focus distance.
+    Perspective {
+        tan_half: f32,
+        lens_radius: f32,
+        focus_distance: f32,
+    },
 }
 
 impl Camera {
@@ -38,12 +43,16 @@ impl Camera {
                 direction,
                 up,
                 angle,
+                lens_radius,
+                focus_distance,
             } => (
                 center,
                 direction,
                 up,
                 Projection::Perspective {
                     tan_half: (angle / 2.0).tan(),
+                    lens_radius,
+                    focus_distance,
                 },
             ),
         };
@@ -62,7 +71,37 @@ impl Camera {
     /// True when every eye ray leaves one point (the perspective camera's
     /// centre), which lets a structure walk neighbouring eye rays together.
     pub fn rays_share_origin(&self) -> bool {
-        matches!(self.projection, Projection::Perspective { .. })
+        matches!(self.projection, Projection::Perspective { lens_radius, .. } if lens_radius == 0.0)
+    }
+
+    /// Whether eye rays leave from a lens, each needing a point of it.
+    pub fn has_lens(&self) -> bool {
+        matches!(self.projection, Projection::Perspective { lens_radius, .. } if lens_radius > 0.0)
+    }
+
+    /// The eye ray through `(x, y)` (as [`Camera::ray`]) from the lens
+    /// point `uv` (two numbers in `[0, 1)`, mapped uniformly onto the lens
+    /// disc), aimed at where the pinhole ray meets the plane in focus. A
+    /// pinhole camera ignores `uv`.
+    pub fn lens_ray(&self, x: f32, y: f32, (u, v): (f32, f32)) -> Ray {
+        let pinhole = self.ray(x, y);
+        let Projection::Perspective {
+            lens_radius,
+            focus_distance,
+            ..
+        } = self.projection
+        else {
+            return pinhole;
+        };
+        if lens_radius == 0.0 {
+            return pinhole;
+        }
+        let d = pinhole.direction();
+        let focus = self.center + d * (focus_distance / d.dot(self.direction));
+        // Uniform over the disc: the radius as the square root.
+        let (r, phi) = (lens_radius * u.sqrt(), std::f32::consts::TAU * v);
+        let origin = self.center + (r * phi.cos()) * self.horizontal + (r * phi.sin()) * self.up;
+        Ray::new(origin, (focus - origin).normalize())
     }
 
     /// The smallest `t` an eye ray accepts: orthographic rays come from
@@ -84,7 +123,7 @@ impl Camera {
                 self.center + (x * size) * self.horizontal + (y * size) * self.up,
                 self.direction,
             ),
-            Projection::Perspective { tan_half } => {
+            Projection::Perspective { tan_half, .. } => {
                 let d = self.direction + (2.0 * x * tan_half) * self.horizontal + (2.0 * y * tan_half) * self.up;
                 Ray::new(self.center, d.normalize())
             }
@@ -103,6 +142,8 @@ mod tests {
             direction: Vec3::new(0.0, 0.0, -2.0),
             up: Vec3::new(0.0, 1.0, 1.0),
             angle: 90f32.to_radians(),
+            lens_radius: 0.0,
+            focus_distance: 1.0,
         });
         assert!((cam.up - Vec3::Y).length() < 1e-6);
         assert!((cam.horizontal - Vec3::X).length() < 1e-6);

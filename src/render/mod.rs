@@ -252,13 +252,14 @@ pub fn render(scene: &Scene, tracer: &Tracer, width: u32, height: u32, progress:
             i += 2;
         }
         for i in i..i1 {
-            out.push(sample(tracer.trace_eye(
-                &eye_ray(i, j),
-                tmin,
-                paired,
-                &mut rng(i, j),
-                stats,
-            )));
+            let mut r = rng(i, j);
+            let ray = if scene.camera.has_lens() {
+                let (x, y) = pixel_to_plane(i, j, width, height);
+                scene.camera.lens_ray(x, y, r.next2())
+            } else {
+                eye_ray(i, j)
+            };
+            out.push(sample(tracer.trace_eye(&ray, tmin, paired, &mut r, stats)));
         }
     })
 }
@@ -290,10 +291,16 @@ pub fn render_sampled(
     let tmin = scene.camera.tmin();
     let n = sampling.sampler.count() as usize;
     let side = width.max(height) as f32;
-    let eye_ray = |i: u32, j: u32, (ox, oy): (f32, f32)| {
+    // Through the lens where the camera has one, which takes the sample's
+    // next two numbers.
+    let eye_ray = |i: u32, j: u32, (ox, oy): (f32, f32), rng: &mut SampleRng| {
         let x = (i as f32 + ox - width as f32 / 2.0) / side;
         let y = (j as f32 + oy - height as f32 / 2.0) / side;
-        scene.camera.ray(x, y)
+        if scene.camera.has_lens() {
+            scene.camera.lens_ray(x, y, rng.next2())
+        } else {
+            scene.camera.ray(x, y)
+        }
     };
     let sub = |offset, (color, hit): (Vec3, Option<(f32, Vec3)>)| SubSample {
         offset,
@@ -319,18 +326,17 @@ pub fn render_sampled(
             let mut k = 0;
             while paired && k + 1 < n {
                 let (oa, ob) = (offset(k), offset(k + 1));
-                let (a, b) = (eye_ray(i, j, oa), eye_ray(i, j, ob));
                 let (mut ra, mut rb) = (rng(k), rng(k + 1));
+                let (a, b) = (eye_ray(i, j, oa, &mut ra), eye_ray(i, j, ob, &mut rb));
                 let [sa, sb] = tracer.trace_eye_pair([&a, &b], tmin, [&mut ra, &mut rb], stats);
                 out.extend([sub(oa, sa), sub(ob, sb)]);
                 k += 2;
             }
             for k in k..n {
                 let o = offset(k);
-                out.push(sub(
-                    o,
-                    tracer.trace_eye(&eye_ray(i, j, o), tmin, paired, &mut rng(k), stats),
-                ));
+                let mut r = rng(k);
+                let ray = eye_ray(i, j, o, &mut r);
+                out.push(sub(o, tracer.trace_eye(&ray, tmin, paired, &mut r, stats)));
             }
         }
     });

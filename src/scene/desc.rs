@@ -49,6 +49,10 @@ pub enum CameraDesc {
         up: Vec3,
         /// Full field of view, already in radians.
         angle: f32,
+        /// A thin lens's radius (0: a pinhole) and the distance along the
+        /// view direction of the plane in focus.
+        lens_radius: f32,
+        focus_distance: f32,
     },
 }
 

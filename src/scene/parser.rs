@@ -219,11 +219,26 @@ impl<'a> Parser<'a> {
                     format!("perspective angle must be between 0 and 180 degrees, found {angle}"),
                 ));
             }
+            let (mut lens_radius, mut focus_distance) = (0.0, 1.0);
+            if self.peek() == Some("lensRadius") {
+                let at = self.pos + 1;
+                lens_radius = self.field_float("lensRadius")?;
+                if lens_radius < 0.0 {
+                    return Err(self.error_at(at, format!("lensRadius must not be negative, found {lens_radius}")));
+                }
+                let at = self.pos + 1;
+                focus_distance = self.field_float("focusDistance")?;
+                if focus_distance <= 0.0 {
+                    return Err(self.error_at(at, format!("focusDistance must be positive, found {focus_distance}")));
+                }
+            }
             CameraDesc::Perspective {
                 center,
                 direction,
                 up,
                 angle: angle.to_radians(),
+                lens_radius,
+                focus_distance,
             }
         };
         self.expect("}")?;
@@ -776,6 +791,16 @@ mod tests {
         assert!(
             matches!(s.camera, Some(CameraDesc::Perspective { angle, .. }) if (angle - 30f32.to_radians()).abs() < 1e-6)
         );
+        let s = parse(
+            "PerspectiveCamera { center 0 0 1 direction 0 0 -1 up 0 1 0 angle 30 lensRadius 0.1 focusDistance 4 }",
+        );
+        assert!(
+            matches!(s.unwrap().camera, Some(CameraDesc::Perspective { lens_radius, focus_distance, .. })
+            if lens_radius == 0.1 && focus_distance == 4.0)
+        );
+        let e =
+            err("PerspectiveCamera { center 0 0 1 direction 0 0 -1 up 0 1 0 angle 30 lensRadius -1 focusDistance 4 }");
+        assert!(e.contains("lensRadius must not be negative"), "{e}");
         assert_eq!(
             err("PerspectiveCamera { center 0 0 10 up 0 1 0 }"),
             "t.txt:1:35: expected `direction`, found `up`"
