@@ -8,9 +8,7 @@ use crate::error::{Error, Result};
 use crate::image::{check_output_path, write_image};
 use crate::render::sampling::{filter_image, samples_image};
 use crate::render::visualize::{GridLook, render_grid};
-use crate::render::{
-    Filter, Progress, ProgressMode, Sampling, Scene, ShadingOptions, SubSample, Tracer, render_sampled,
-};
+use crate::render::{Filter, Progress, ProgressMode, Sampling, Scene, ShadingOptions, Tracer, render_sampled};
 use crate::scene::{parse_scene_file, parse_scene_with_meshes};
 use crate::stats::{RenderSummary, format_block};
 use std::path::{Path, PathBuf};
@@ -205,14 +203,7 @@ pub fn run_render(job: &RenderJob) -> Result<()> {
     let (frame, subs, stats) = match (visualize, built.grid()) {
         (Some(look), Some(g)) => {
             let (frame, stats) = pool.install(|| render_grid(&scene, g, look, width, height, &progress));
-            let centres: Vec<SubSample> = frame
-                .samples
-                .iter()
-                .map(|&sample| SubSample {
-                    offset: (0.5, 0.5),
-                    sample,
-                })
-                .collect();
+            let centres = frame.centre_samples();
             (frame, centres, stats)
         }
         (Some(_), None) => {

@@ -278,14 +278,7 @@ pub fn render_sampled(
 ) -> (Frame, Vec<SubSample>, RayStats) {
     if sampling.sampler == Sampler::Center && sampling.filter.is_none() && sampling.seed == 0 {
         let (frame, stats) = render(scene, tracer, width, height, progress);
-        let subs = frame
-            .samples
-            .iter()
-            .map(|&sample| SubSample {
-                offset: (0.5, 0.5),
-                sample,
-            })
-            .collect();
+        let subs = frame.centre_samples();
         return (frame, subs, stats);
     }
     let tmin = scene.camera.tmin();
@@ -350,6 +343,17 @@ pub fn render_sampled(
 }
 
 impl Frame {
+    /// Each pixel's one sample as a [`SubSample`] at the pixel's centre.
+    pub fn centre_samples(&self) -> Vec<SubSample> {
+        self.samples
+            .iter()
+            .map(|&sample| SubSample {
+                offset: (0.5, 0.5),
+                sample,
+            })
+            .collect()
+    }
+
     pub fn colors(&self) -> Vec<Vec3> {
         self.samples.iter().map(|s| s.color).collect()
     }

@@ -259,6 +259,15 @@ impl<'a> Parser<'a> {
         self.expect("}")
     }
 
+    /// A light's optional `attenuation c l q`; without it no falloff.
+    fn attenuation(&mut self) -> Result<Vec3> {
+        if self.peek() == Some("attenuation") {
+            self.field_vec3("attenuation")
+        } else {
+            Ok(Vec3::new(1.0, 0.0, 0.0))
+        }
+    }
+
     fn lights(&mut self) -> Result<Vec<LightDesc>> {
         self.expect("Lights")?;
         self.expect("{")?;
@@ -287,11 +296,7 @@ impl<'a> Parser<'a> {
                     self.expect("{")?;
                     let position = self.field_vec3("position")?;
                     let color = self.field_vec3("color")?;
-                    let attenuation = if self.peek() == Some("attenuation") {
-                        self.field_vec3("attenuation")?
-                    } else {
-                        Vec3::new(1.0, 0.0, 0.0)
-                    };
+                    let attenuation = self.attenuation()?;
                     self.expect("}")?;
                     LightDesc::Point {
                         position,
@@ -313,11 +318,7 @@ impl<'a> Parser<'a> {
                         ));
                     }
                     let color = self.field_vec3("color")?;
-                    let attenuation = if self.peek() == Some("attenuation") {
-                        self.field_vec3("attenuation")?
-                    } else {
-                        Vec3::new(1.0, 0.0, 0.0)
-                    };
+                    let attenuation = self.attenuation()?;
                     self.expect("}")?;
                     LightDesc::Quad {
                         corner,
