@@ -110,9 +110,16 @@ pub struct World {
     /// Unbounded: never stored in a grid cell, tested for every ray.
     pub planes: Vec<Plane>,
     pub plane_materials: Vec<u32>,
+    /// Unit world-space normals at the corners of the first triangles,
+    /// [`World::FLAT`] for a flat one; triangles past its end are flat.
+    /// Empty when no mesh has vertex normals.
+    pub vertex_normals: Vec<[Vec3; 3]>,
 }
 
 impl World {
+    /// The corner normals of a flat triangle.
+    pub const FLAT: [Vec3; 3] = [Vec3::ZERO; 3];
+
     pub fn primitive_count(&self) -> usize {
         self.triangles.len() + self.spheres.len() + self.ellipsoids.len() + self.planes.len()
     }
@@ -195,6 +202,38 @@ impl World {
             Shape::Sphere => self.spheres[i].normal_at(ray.at(hit.t)),
             Shape::Ellipsoid => self.ellipsoids[i].normal_at(ray, hit.t),
             Shape::Plane => self.planes[i].normal,
+        }
+    }
+
+    /// The normal shading uses at hit point `p`: for a triangle with vertex
+    /// normals, their interpolation at `p`'s barycentric coordinates,
+    /// turned to `geometric`'s side; otherwise `geometric` itself, bit for
+    /// bit.
+    pub fn shading_normal(&self, hit: &Hit, p: Vec3, geometric: Vec3) -> Vec3 {
+        if hit.prim.shape() != Shape::Triangle {
+            return geometric;
+        }
+        let Some(corners) = self.vertex_normals.get(hit.prim.index()) else {
+            return geometric;
+        };
+        if *corners == Self::FLAT {
+            return geometric;
+        }
+        let t = &self.triangles[hit.prim.index()];
+        let d = p - t.v0;
+        let area2 = t.ng.length_squared();
+        if area2 == 0.0 {
+            return geometric;
+        }
+        let u = d.cross(t.e2).dot(t.ng) / area2;
+        let v = t.e1.cross(d).dot(t.ng) / area2;
+        let n = ((1.0 - u - v) * corners[0] + u * corners[1] + v * corners[2]).normalize_or_zero();
+        if n == Vec3::ZERO {
+            geometric
+        } else if n.dot(geometric) < 0.0 {
+            -n
+        } else {
+            n
         }
     }
 

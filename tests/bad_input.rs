@@ -89,7 +89,13 @@ fn cases() -> Vec<(&'static str, Option<String>, Vec<&'static str>, String)> {
             "unknown Phong field",
             s(&format!("{CAMERA}Materials {{ numMaterials 1 PhongMaterial {{ diffuse 1 0 0 }} }}")),
             vec![],
-            "SCENE:2:44: expected a PhongMaterial field (diffuseColor, specularColor, exponent, reflectiveColor, transparentColor, indexOfRefraction) or `}`, found `diffuse`".into(),
+            "SCENE:2:44: expected a PhongMaterial field (diffuseColor, specularColor, exponent, reflectiveColor, transparentColor, indexOfRefraction, blur) or `}`, found `diffuse`".into(),
+        ),
+        (
+            "blur out of range",
+            s(&format!("{CAMERA}Materials {{ numMaterials 1 PhongMaterial {{ blur 120 }} }}")),
+            vec![],
+            "SCENE:2:49: blur is a cone's half-angle in degrees, from 0 to 90; found 120".into(),
         ),
         (
             "integer written as float",
@@ -133,7 +139,19 @@ fn cases() -> Vec<(&'static str, Option<String>, Vec<&'static str>, String)> {
             "missing obj file",
             s(&format!("{CAMERA}{MATS}Group {{ numObjects 1 MaterialIndex 0 TriangleMesh {{ obj_file nothere.obj }} }}")),
             vec![],
-            "SCENE:3:62: cannot find obj file `nothere.obj`: looked in DIR/nothere.obj (beside the scene) and DIR/nothere.obj (working directory)".into(),
+            "SCENE:3:62: cannot find mesh file `nothere.obj`: looked in DIR/nothere.obj (beside the scene) and DIR/nothere.obj (working directory)".into(),
+        ),
+        (
+            "ply header malformed",
+            s(&format!("{CAMERA}{MATS}Group {{ numObjects 1 MaterialIndex 0 TriangleMesh {{ ply_file bad.ply }} }}")),
+            vec![],
+            "bad.ply:4:10: expected a PLY type (char, uchar, short, ushort, int, uint, float, double), found `flaot`".into(),
+        ),
+        (
+            "ply face index out of range",
+            s(&format!("{CAMERA}{MATS}Group {{ numObjects 1 MaterialIndex 0 TriangleMesh {{ ply_file range.ply }} }}")),
+            vec![],
+            "range.ply:13:7: face index 5 is out of range: the file has 3 vertices".into(),
         ),
         (
             "obj face index out of range",
@@ -177,6 +195,10 @@ fn cases() -> Vec<(&'static str, Option<String>, Vec<&'static str>, String)> {
     ]
 }
 
+const BAD_PLY_HEADER: &str = "ply\nformat ascii 1.0\nelement vertex 3\nproperty flaot x\nend_header\n";
+const PLY_INDEX_OUT_OF_RANGE: &str = "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n\
+    property float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 5\n";
+
 #[test]
 fn bad_input_table() {
     let cases = cases();
@@ -184,6 +206,8 @@ fn bad_input_table() {
     for (name, scene, flags, expected) in cases {
         let dir = scratch_dir("bad");
         std::fs::write(dir.join("bad.obj"), "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 7\n").unwrap();
+        std::fs::write(dir.join("bad.ply"), BAD_PLY_HEADER).unwrap();
+        std::fs::write(dir.join("range.ply"), PLY_INDEX_OUT_OF_RANGE).unwrap();
         let scene_path = dir.join("scene.txt");
         let text = scene.unwrap_or_else(|| format!("{CAMERA}{MATS}{}", good_group()));
         std::fs::write(&scene_path, text).unwrap();
@@ -211,7 +235,7 @@ fn bad_input_table() {
         let images: Vec<_> = std::fs::read_dir(&dir)
             .unwrap()
             .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-            .filter(|f| f != "scene.txt" && f != "bad.obj")
+            .filter(|f| !["scene.txt", "bad.obj", "bad.ply", "range.ply"].contains(&f.as_str()))
             .collect();
         assert!(images.is_empty(), "{name}: left {images:?} behind");
     }

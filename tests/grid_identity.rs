@@ -673,3 +673,70 @@ fn duplicated_meshes_render_as_brute_force_with_every_structure() {
         assert_eq!(stats.shadow_rays, ref_stats.shadow_rays, "{}", variant_name(variant));
     }
 }
+
+/// Every distribution effect at once (a thin lens, an area light sampled
+/// four times per shading point, glossy reflection and refraction, 16
+/// jittered samples and a Gaussian filter that crosses pixels): every
+/// structure renders brute force's picture, byte for byte, and casts the
+/// same number of rays.
+#[test]
+fn every_effect_renders_as_brute_force_with_every_structure() {
+    let obj = std::fs::read_to_string(scenes_dir().join("assignment6/bunny_1k.obj")).unwrap();
+    let text = "
+        PerspectiveCamera { center -0.08 0.3 0.86 direction 0.05 -0.14 -0.99 up 0 1 0 angle 30
+                            lensRadius 0.01 focusDistance 0.8 }
+        Lights { numLights 2
+            QuadLight { corner -0.3 0.8 0.2 edge1 0.4 0 0 edge2 0 0 -0.3 color 0.9 0.9 0.8 }
+            DirectionalLight { direction -0.3 -1 -0.5 color 0.2 0.2 0.2 } }
+        Background { color 0.2 0.1 0.4 ambientLight 0.1 0.1 0.1 }
+        Materials { numMaterials 3
+            PhongMaterial { diffuseColor 0.79 0.66 0.44 specularColor 0.4 0.4 0.4 exponent 10
+                            reflectiveColor 0.3 0.3 0.3 blur 8 }
+            PhongMaterial { diffuseColor 0.3 0.5 0.3 reflectiveColor 0.4 0.4 0.4 blur 20 }
+            PhongMaterial { diffuseColor 0.1 0.1 0.1 transparentColor 0.7 0.7 0.7
+                            indexOfRefraction 1.4 blur 5 } }
+        Group { numObjects 3
+            MaterialIndex 0 TriangleMesh { obj_file bunny_1k.obj }
+            MaterialIndex 1 Plane { normal 0 1 0 offset 0.06 }
+            MaterialIndex 2 Sphere { center 0.12 0.12 0 radius 0.06 } }";
+    let desc =
+        gridtrace::scene::parse_scene_with_meshes(text, "effects.txt".as_ref(), &[("bunny_1k.obj", &obj)]).unwrap();
+    let scene = gridtrace::render::Scene::from_desc(desc).unwrap();
+    let progress = Progress::new(ProgressMode::Quiet, 1);
+    let options = gridtrace::render::ShadingOptions {
+        bounces: 3,
+        light_samples: 4,
+        shade_back: true,
+        ..Default::default()
+    };
+    let sampling = gridtrace::render::Sampling {
+        sampler: gridtrace::render::Sampler::Jittered(16),
+        filter: Some(gridtrace::render::Filter::Gaussian(0.8)),
+        seed: 3,
+    };
+    let render_with = |accel: &dyn Accelerator| {
+        let tracer = Tracer::new(&scene, accel, options);
+        let (frame, stats) = gridtrace::render::render_sampled(&scene, &tracer, (48, 48), &sampling, &progress);
+        (gridtrace::image::to_rgb8(&frame.colors()), stats)
+    };
+    let (reference, ref_stats) = render_with(&Linear);
+    assert!(ref_stats.shadow_rays > 48 * 48 * 16 * 4, "{}", ref_stats.shadow_rays);
+    for variant in &variants([6, 6, 6], false) {
+        let built = accel::build(&scene.world, variant.0, &variant.1).unwrap();
+        let (img, stats) = render_with(built.accel());
+        let diff = img.chunks(3).zip(reference.chunks(3)).filter(|(a, b)| a != b).count();
+        assert_eq!(
+            diff,
+            0,
+            "{} differs from brute force in {diff} pixels",
+            variant_name(variant)
+        );
+        assert_eq!(stats.shadow_rays, ref_stats.shadow_rays, "{}", variant_name(variant));
+        assert_eq!(
+            stats.non_shadow_rays,
+            ref_stats.non_shadow_rays,
+            "{}",
+            variant_name(variant)
+        );
+    }
+}

@@ -8,6 +8,8 @@ use gridtrace::accel::grid::GridSpec;
 use gridtrace::accel::{self, AccelKind, Accelerator, BuildOptions, Linear};
 use gridtrace::render::{Frame, Progress, ProgressMode, Scene, ShadingOptions, Tracer, pixel_to_plane, render};
 use gridtrace::scene::parse_scene;
+
+mod common;
 use std::path::Path;
 
 fn scene(text: &str) -> Scene {
@@ -183,7 +185,7 @@ fn supersampled_images_are_the_same_bytes_for_any_thread_count() {
             let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
             let tracer = Tracer::new(&s, &Linear, ShadingOptions::default());
             let progress = Progress::new(ProgressMode::Quiet, 1);
-            let (frame, _, _) = pool.install(|| render_sampled(&s, &tracer, (37, 29), &sampling, &progress));
+            let (frame, _) = pool.install(|| render_sampled(&s, &tracer, (37, 29), &sampling, &progress));
             gridtrace::image::to_rgb8(&frame.colors())
         };
         let one = image(1, 7);
@@ -208,13 +210,13 @@ fn one_centre_sample_is_the_plain_render() {
     let tracer = Tracer::new(&s, &Linear, ShadingOptions::default());
     let progress = Progress::new(ProgressMode::Quiet, 1);
     let (plain, _) = render(&s, &tracer, 31, 17, &progress);
-    let (sampled, _, _) = render_sampled(&s, &tracer, (31, 17), &Sampling::ONE, &progress);
+    let (sampled, _) = render_sampled(&s, &tracer, (31, 17), &Sampling::ONE, &progress);
     assert_eq!(plain.samples, sampled.samples);
     let uniform = Sampling {
         sampler: Sampler::Uniform(1),
         ..Sampling::ONE
     };
-    let (one, _, _) = render_sampled(&s, &tracer, (31, 17), &uniform, &progress);
+    let (one, _) = render_sampled(&s, &tracer, (31, 17), &uniform, &progress);
     assert_eq!(plain.colors(), one.colors());
 }
 
@@ -301,4 +303,215 @@ fn the_plane_in_focus_renders_as_through_the_pinhole() {
     assert!(in_focus <= 64 * 64 * 3 / 100, "{in_focus} pixels differ in focus");
     let blurred = differing(colors(&at("lensRadius 0.3 focusDistance 2")));
     assert!(blurred > 64 * 64 / 10, "only {blurred} pixels differ out of focus");
+}
+
+/// Glossy reflection and refraction: `blur 0` is the perfect mirror and
+/// clear glass byte for byte, with 16 samples, an area light and a lens,
+/// so it takes no random numbers from the rest of the ray tree; a blur
+/// softens the reflection of a checkerboard (neighbouring pixels differ
+/// less) without darkening it on average by more than the few rays the
+/// horizon drops.
+#[test]
+fn blur_zero_is_the_mirror_and_blur_softens_reflections() {
+    use gridtrace::render::{Progress, ProgressMode, Sampler, Sampling, Tracer, render_sampled};
+    let at = |blur: &str| {
+        scene(&format!(
+            "PerspectiveCamera {{ center 0 1 5 direction 0 -0.2 -1 up 0 1 0 angle 30 lensRadius 0.02 focusDistance 5 }}
+             Lights {{ numLights 1 QuadLight {{ corner -1 4 -1 edge1 2 0 0 edge2 0 0 2 color 1 1 1 }} }}
+             Background {{ color 0.2 0.2 0.2 ambientLight 0.2 0.2 0.2 }}
+             Materials {{ numMaterials 5 PhongMaterial {{ diffuseColor 1 1 1 }} PhongMaterial {{ diffuseColor 0 0 0 }}
+                 Checkerboard {{ Transform {{ Translate 0 0.5 0 UniformScale 0.5 }} materialIndex 0 materialIndex 1 }}
+                 PhongMaterial {{ diffuseColor 0 0 0 reflectiveColor 0.9 0.9 0.9 {blur} }}
+                 PhongMaterial {{ diffuseColor 0 0 0 transparentColor 0.9 0.9 0.9 indexOfRefraction 1.3 {blur} }} }}
+             Group {{ numObjects 3 MaterialIndex 2 Plane {{ normal 0 1 0 offset -1 }}
+                 MaterialIndex 3 Sphere {{ center -0.6 0 0 radius 0.55 }}
+                 MaterialIndex 4 Sphere {{ center 0.6 0 0 radius 0.55 }} }}"
+        ))
+    };
+    let colors = |s: &Scene| {
+        let tracer = Tracer::new(
+            s,
+            &Linear,
+            ShadingOptions {
+                bounces: 3,
+                light_samples: 2,
+                ..ShadingOptions::default()
+            },
+        );
+        let sampling = Sampling {
+            sampler: Sampler::Jittered(16),
+            filter: None,
+            seed: 1,
+        };
+        let progress = Progress::new(ProgressMode::Quiet, 1);
+        render_sampled(s, &tracer, (48, 32), &sampling, &progress).0.colors()
+    };
+    let mirror = colors(&at(""));
+    assert_eq!(colors(&at("blur 0")), mirror);
+    let glossy = colors(&at("blur 15"));
+    assert_ne!(glossy, mirror);
+    // Contrast between horizontal neighbours on the mirror sphere's rows.
+    let roughness = |c: &[glam::Vec3]| -> f32 {
+        (8..24)
+            .flat_map(|row| (6..22).map(move |x| row * 48 + x))
+            .map(|p| (c[p] - c[p + 1]).abs().element_sum())
+            .sum()
+    };
+    assert!(
+        roughness(&glossy) < 0.9 * roughness(&mirror),
+        "glossy {} mirror {}",
+        roughness(&glossy),
+        roughness(&mirror)
+    );
+    let mean = |c: &[glam::Vec3]| c.iter().map(|v| v.element_sum()).sum::<f32>() / c.len() as f32;
+    assert!(
+        (mean(&glossy) - mean(&mirror)).abs() < 0.05 * mean(&mirror),
+        "{} {}",
+        mean(&glossy),
+        mean(&mirror)
+    );
+}
+
+/// `gridtrace converge` on the gallery's soft-shadow scene: a row for each
+/// sampler and count, errors that fall as the count grows, stratified and
+/// Sobol' samples falling faster than independent ones, and a plot whose
+/// legend gives each fitted slope.
+#[test]
+fn converge_measures_every_sampler_and_stratification_pays() {
+    let dir = common::scratch_dir("converge");
+    let scene = Path::new(env!("CARGO_MANIFEST_DIR")).join("docs/gallery/soft_shadows.txt");
+    let out = common::gridtrace(
+        &[
+            "converge",
+            "-input",
+            scene.to_str().unwrap(),
+            "-size",
+            "40",
+            "30",
+            "--spp",
+            "1,4,16,64",
+            "--reference-spp",
+            "1024",
+        ],
+        &dir,
+    );
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let csv = std::fs::read_to_string(dir.join("converge.csv")).unwrap();
+    let mut slopes = std::collections::HashMap::new();
+    for sampler in ["random", "jittered", "sobol"] {
+        let errors: Vec<(f64, f64)> = csv
+            .lines()
+            .skip(1)
+            .map(|l| l.split(',').collect::<Vec<_>>())
+            .filter(|f| f[0] == sampler)
+            .map(|f| (f[1].parse().unwrap(), f[2].parse().unwrap()))
+            .collect();
+        assert_eq!(
+            errors.iter().map(|e| e.0).collect::<Vec<f64>>(),
+            [1.0, 4.0, 16.0, 64.0],
+            "{sampler}"
+        );
+        assert!(errors.windows(2).all(|w| w[1].1 < w[0].1), "{sampler}: {errors:?}");
+        slopes.insert(sampler, gridtrace::cli::converge::log_log_slope(&errors).unwrap());
+    }
+    assert!((-0.65..-0.35).contains(&slopes["random"]), "{slopes:?}");
+    assert!(slopes["jittered"] < slopes["random"] - 0.1, "{slopes:?}");
+    assert!(slopes["sobol"] < slopes["random"] - 0.1, "{slopes:?}");
+    let svg = std::fs::read_to_string(dir.join("converge.svg")).unwrap();
+    for sampler in ["random", "jittered", "sobol"] {
+        let legend = format!("{sampler} (slope {:.2})", slopes[sampler]);
+        assert!(svg.contains(&legend), "{legend} not in the plot");
+    }
+    assert!(svg.contains("samples per pixel") && svg.contains("RMS error"));
+}
+
+/// A unit sphere as a 96 x 48 latitude-longitude mesh, with its exact
+/// normals (`vn` = the vertex) when `normals` is set.
+fn sphere_obj(normals: bool) -> String {
+    let (slices, stacks) = (96u32, 48u32);
+    let mut obj = String::new();
+    for j in 0..=stacks {
+        let theta = std::f32::consts::PI * j as f32 / stacks as f32;
+        for i in 0..slices {
+            let phi = std::f32::consts::TAU * i as f32 / slices as f32;
+            let p = Vec3::new(theta.sin() * phi.cos(), theta.cos(), theta.sin() * phi.sin());
+            obj += &format!("v {} {} {}\n", p.x, p.y, p.z);
+            if normals {
+                obj += &format!("vn {} {} {}\n", p.x, p.y, p.z);
+            }
+        }
+    }
+    let at = |i: u32, j: u32| j * slices + i % slices + 1;
+    for j in 0..stacks {
+        for i in 0..slices {
+            let [a, b, c, d] = [at(i, j), at(i + 1, j), at(i + 1, j + 1), at(i, j + 1)];
+            if normals {
+                obj += &format!("f {a}//{a} {b}//{b} {c}//{c} {d}//{d}\n");
+            } else {
+                obj += &format!("f {a} {b} {c} {d}\n");
+            }
+        }
+    }
+    obj
+}
+
+/// Smooth shading: a sphere mesh with exact vertex normals renders within
+/// a few levels of the analytic sphere at every pixel both cover (away
+/// from the silhouette, where the mesh is inscribed), and so does the mesh
+/// without normals under `--smooth`; flat, or with `--flat`, it is
+/// visibly faceted.
+#[test]
+fn smooth_meshes_match_the_analytic_sphere_and_flat_ones_do_not() {
+    use gridtrace::scene::{MeshNormals, parse_scene_with_meshes};
+    let head = "PerspectiveCamera { center 0 0 4 direction 0 0 -1 up 0 1 0 angle 35 }
+        Lights { numLights 1 DirectionalLight { direction -0.5 -0.6 -1 color 0.9 0.9 0.9 } }
+        Background { color 0 0 0 ambientLight 0.1 0.1 0.1 }
+        Materials { numMaterials 1 PhongMaterial { diffuseColor 0.8 0.6 0.4 specularColor 0.5 0.5 0.5 exponent 20 } }";
+    let (with, without) = (sphere_obj(true), sphere_obj(false));
+    let render_as = |object: &str, mode: MeshNormals| {
+        let text = format!("{head} Group {{ numObjects 1 MaterialIndex 0 {object} }}");
+        let meshes = [("with.obj", with.as_str()), ("without.obj", without.as_str())];
+        let mut desc = parse_scene_with_meshes(&text, Path::new("s.txt"), &meshes).unwrap();
+        desc.mesh_normals = mode;
+        frame(&Scene::from_desc(desc).unwrap(), 96, 96)
+    };
+    let analytic = render_as("Sphere { center 0 0 0 radius 1 }", MeshNormals::File);
+    // Largest difference in 8-bit levels where both images see the sphere,
+    // and how many such pixels differ by more than 8 levels.
+    let compare = |f: &Frame| {
+        let (mut worst, mut far) = (0u8, 0usize);
+        for (a, b) in f.samples.iter().zip(&analytic.samples) {
+            if a.t.is_none() || b.t.is_none() {
+                continue;
+            }
+            let (pa, pb) = (
+                gridtrace::image::to_rgb8(&[a.color]),
+                gridtrace::image::to_rgb8(&[b.color]),
+            );
+            let d = pa.iter().zip(&pb).map(|(x, y)| x.abs_diff(*y)).max().unwrap();
+            worst = worst.max(d);
+            far += (d > 8) as usize;
+        }
+        (worst, far)
+    };
+    let (worst, far) = compare(&render_as("TriangleMesh { obj_file with.obj }", MeshNormals::File));
+    assert!(
+        worst <= 12 && far <= 20,
+        "file normals: worst {worst}, {far} pixels over 8 levels"
+    );
+    let (worst, far) = compare(&render_as("TriangleMesh { obj_file without.obj }", MeshNormals::Smooth));
+    assert!(
+        worst <= 12 && far <= 20,
+        "--smooth: worst {worst}, {far} pixels over 8 levels"
+    );
+    for (object, mode) in [
+        ("TriangleMesh { obj_file without.obj }", MeshNormals::File),
+        ("TriangleMesh { obj_file with.obj }", MeshNormals::Flat),
+    ] {
+        let (worst, far) = compare(&render_as(object, mode));
+        assert!(
+            worst > 12 && far > 100,
+            "{object} {mode:?} is not faceted: worst {worst}, {far} pixels"
+        );
+    }
 }

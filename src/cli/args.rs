@@ -70,6 +70,16 @@ pub const FLAGS: &[FlagSpec] = &[
     flag("visualize_grid", "", "render the grid's occupied cells as opaque cubes"),
     flag("visualize_grid_count", "", "the same, coloured by primitives per cell"),
     flag(
+        "smooth",
+        "",
+        "meshes without vertex normals get area-weighted ones and are shaded smoothly",
+    ),
+    flag(
+        "flat",
+        "",
+        "meshes ignore their files' vertex normals and are shaded flat",
+    ),
+    flag(
         "mailbox",
         "",
         "grid: test each primitive once per ray (a per-thread mailbox) instead of packed SIMD cells",
@@ -94,6 +104,11 @@ pub const FLAGS: &[FlagSpec] = &[
         "jittered_samples",
         "<n>",
         "n samples per pixel, one at random in each cell of a grid (n a perfect square)",
+    ),
+    flag(
+        "sobol_samples",
+        "<n>",
+        "n samples per pixel from an Owen-scrambled Sobol' sequence (best at powers of two)",
     ),
     flag(
         "box_filter",
@@ -123,12 +138,12 @@ pub const FLAGS: &[FlagSpec] = &[
     flag(
         "light_samples",
         "<n>",
-        "shadow samples per shading point for each QuadLight (default 1); stratified where n is a square",
+        "shadow samples per shading point for each QuadLight (default 1), spread over the pixel's samples",
     ),
     flag(
         "seed",
         "<n>",
-        "seed of the random and jittered samples (default 0); the same seed, the same image",
+        "seed of every random number (default 0); the same seed, the same image",
     ),
     flag(
         "threads",
@@ -190,6 +205,8 @@ pub struct RenderArgs {
     pub visualize_grid: bool,
     pub visualize_grid_count: bool,
     pub mailbox: bool,
+    /// `-smooth` / `-flat`: which vertex normals meshes are shaded with.
+    pub mesh_normals: crate::scene::MeshNormals,
     pub accel: Option<crate::accel::AccelKind>,
     pub threads: Option<usize>,
     /// `-random_samples` and its kin: where each pixel's samples go.
@@ -224,6 +241,7 @@ impl Default for RenderArgs {
             visualize_grid: false,
             visualize_grid_count: false,
             mailbox: false,
+            mesh_normals: crate::scene::MeshNormals::File,
             accel: None,
             threads: None,
             sampler: Sampler::Center,
@@ -298,17 +316,20 @@ pub fn parse_render_args(words: &[String]) -> Result<RenderArgs> {
             }
             "visualize_grid" => a.visualize_grid = true,
             "visualize_grid_count" => a.visualize_grid_count = true,
+            "smooth" => a.mesh_normals = crate::scene::MeshNormals::Smooth,
+            "flat" => a.mesh_normals = crate::scene::MeshNormals::Flat,
             "mailbox" => a.mailbox = true,
             "no_mailbox" => a.mailbox = false,
             "accel" => {
                 let v = w.value("linear, grid, nested, bvh or auto")?;
                 a.accel = Some(v.parse().map_err(|e: String| Error::Usage(format!("-accel: {e}")))?);
             }
-            "random_samples" | "uniform_samples" | "jittered_samples" => {
+            "random_samples" | "uniform_samples" | "jittered_samples" | "sobol_samples" => {
                 let n = w.uint("a sample count", 1, MAX_SAMPLES)?;
                 let square = n.isqrt() * n.isqrt() == n;
                 a.sampler = match name.as_str() {
                     "random_samples" => Sampler::Random(n),
+                    "sobol_samples" => Sampler::Sobol(n),
                     _ if !square => {
                         return Err(Error::Usage(format!(
                             "-{name} places samples on a square grid: the count must be a perfect square \

@@ -6,10 +6,13 @@
 pub mod args;
 pub mod bench;
 pub mod contact_sheet;
+pub mod converge;
 pub mod flags;
 pub mod grid_tools;
+pub mod plot;
 mod render_cmd;
 pub mod sweep;
+pub mod view;
 
 use std::io::Write;
 
@@ -41,8 +44,14 @@ const fn sub(usage: &'static str, help: &'static str) -> SubcommandSpec {
 pub const SUBCOMMANDS: &[SubcommandSpec] = &[
     sub(
         "demo [render flags]",
-        "the bundled scene (a torus mesh, a mirror and a glass sphere, a checkerboard floor): 640x480, \
-         -accel auto, 5 bounces, written to demo.png unless -output says otherwise",
+        "the bundled scene (a torus mesh, a glossy and a glass sphere on a checkerboard floor under an area \
+         light, seen through a thin lens): 512x384, 16 Sobol' samples per pixel and a Gaussian filter of sigma \
+         0.5, -accel auto, 5 bounces, written to demo.png unless -output says otherwise",
+    ),
+    sub(
+        "view MESH.obj|MESH.ply [--print-scene] [render flags]",
+        "frames the mesh (seen from the front, right and above, filling 80% of the image) on a floor under two \
+         lights and renders it to view.png unless -output says otherwise; --print-scene writes the scene it built",
     ),
     sub(
         "voxels -input F -grid NX NY NZ",
@@ -56,6 +65,12 @@ pub const SUBCOMMANDS: &[SubcommandSpec] = &[
         "sweep -input F -size W H [--from 1 --to 64] [--repeat 3] [--csv F] [--svg F] [render flags]",
         "renders over a range of grid resolutions (cubic and shaped to the scene box) and writes a CSV and a \
          plot of time, intersections per ray and cells per ray, the fastest marked",
+    ),
+    sub(
+        "converge -input F -size W H [--spp 1,4,16,64,256] [--reference-spp 4096] [--csv F] [--svg F] \
+         [render flags]",
+        "renders with the random, jittered and Sobol' samplers at each count and writes the RMS error against a \
+         many-sample reference as a CSV and a log-log plot, each sampler's fitted slope in the legend",
     ),
     sub(
         "bench --obj MESH.obj --rays FILE.rays [--accel KIND] [--grid auto|NX,NY,NZ] [--query closest|any] \
@@ -123,6 +138,8 @@ pub fn run(argv: &[String]) -> i32 {
         Some("voxels") => grid_tools::run_voxels(&words[1..]),
         Some("march") => grid_tools::run_march(&words[1..]),
         Some("sweep") => sweep::run_sweep(&words[1..]),
+        Some("converge") => converge::run_converge(&words[1..]),
+        Some("view") => view::run_view(&words[1..]),
         Some("bench") => bench::run_bench(&words[1..]),
         Some(_) => args::parse_render_args(words).and_then(|a| run_render(&RenderJob::from_args(a)?)),
     };

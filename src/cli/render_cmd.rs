@@ -8,8 +8,11 @@ use crate::error::{Error, Result};
 use crate::image::{check_output_path, write_image};
 use crate::render::sampling::{filter_image, samples_image};
 use crate::render::visualize::{GridLook, render_grid};
-use crate::render::{Filter, Progress, ProgressMode, Sampling, Scene, ShadingOptions, Tracer, render_sampled};
-use crate::scene::{parse_scene_file, parse_scene_with_meshes};
+use crate::render::{
+    Filter, Progress, ProgressMode, Sampler, Sampling, Scene, ShadingOptions, Tracer, render_sampled,
+    render_sampled_keeping,
+};
+use crate::scene::{parse_scene, parse_scene_file, parse_scene_with_meshes};
 use crate::stats::{RenderSummary, format_block};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -22,6 +25,12 @@ pub const DEMO_MESH: (&str, &str) = ("demo_torus.obj", include_str!("../../asset
 pub enum SceneSource {
     File(PathBuf),
     Demo,
+    /// Scene text made by the program, read as if it were the file `path`
+    /// (meshes are looked for beside it).
+    Text {
+        text: String,
+        path: PathBuf,
+    },
 }
 
 /// Settings derived from the flags, checked before any work is done.
@@ -56,7 +65,7 @@ impl RenderJob {
     }
 
     pub fn load_scene(&self) -> Result<Scene> {
-        let desc = match &self.source {
+        let mut desc = match &self.source {
             SceneSource::File(path) => {
                 if !path.to_string_lossy().ends_with(".txt") {
                     return Err(Error::Usage(format!(
@@ -67,7 +76,9 @@ impl RenderJob {
                 parse_scene_file(path)?
             }
             SceneSource::Demo => parse_scene_with_meshes(DEMO_SCENE, Path::new("demo.txt"), &[DEMO_MESH])?,
+            SceneSource::Text { text, path } => parse_scene(text, path)?,
         };
+        desc.mesh_normals = self.args.mesh_normals;
         Scene::from_desc(desc)
     }
 
@@ -102,7 +113,15 @@ pub fn run_demo(words: &[String]) -> Result<()> {
         args.output = Some(PathBuf::from("demo.png"));
     }
     if args.size == RenderArgs::default().size {
-        args.size = (640, 480);
+        args.size = (512, 384);
+    }
+    // The scene's soft shadow, glossy sphere and depth of field need many
+    // samples per pixel; 16 keeps the render near two seconds on two cores.
+    if args.sampler == Sampler::Center {
+        args.sampler = Sampler::Sobol(16);
+        if args.filter.is_none() {
+            args.filter = Some(Filter::Gaussian(0.5));
+        }
     }
     if args.bounces == 0 {
         args.bounces = 5;
@@ -211,7 +230,14 @@ pub fn run_render(job: &RenderJob) -> Result<()> {
                 "-visualize_grid needs a grid: add -grid nx ny nz (or -grid auto)".into(),
             ));
         }
-        (None, _) => pool.install(|| render_sampled(&scene, &tracer, (width, height), &sampling, &progress)),
+        (None, _) if a.render_samples.is_some() => {
+            pool.install(|| render_sampled_keeping(&scene, &tracer, (width, height), &sampling, &progress))
+        }
+        (None, _) => {
+            let (frame, stats) =
+                pool.install(|| render_sampled(&scene, &tracer, (width, height), &sampling, &progress));
+            (frame, Vec::new(), stats)
+        }
     };
     let elapsed = start.elapsed();
 

@@ -6,11 +6,12 @@
 
 use super::args::{RenderArgs, parse_render_args};
 use super::flags::FlagReader;
+use super::plot::{Figure, Panel, Series};
 use super::render_cmd::RenderJob;
 use crate::accel::grid::{GridSpec, grid_bounds};
 use crate::accel::{self, AccelKind, BuildOptions};
 use crate::error::{Error, Result};
-use crate::image::write_atomically;
+use crate::image::{check_output_dir, write_atomically};
 use crate::render::{Progress, ProgressMode, Scene, Tracer, render};
 use std::fmt::Write;
 use std::path::PathBuf;
@@ -143,19 +144,8 @@ pub fn measure(scene: &Scene, job: &RenderJob, cells: [u32; 3], repeat: u32) -> 
 
 pub fn run_sweep(words: &[String]) -> Result<()> {
     let a = parse(words)?;
-    for p in [&a.csv, &a.svg] {
-        let dir = p
-            .parent()
-            .filter(|d| !d.as_os_str().is_empty())
-            .unwrap_or(std::path::Path::new("."));
-        if !dir.is_dir() {
-            return Err(Error::Usage(format!(
-                "{}: folder {} does not exist",
-                p.display(),
-                dir.display()
-            )));
-        }
-    }
+    check_output_dir(&a.csv)?;
+    check_output_dir(&a.svg)?;
     let job = RenderJob::from_args(a.render.clone())?;
     let scene = job.load_scene()?;
     let pool = rayon::ThreadPoolBuilder::new()
@@ -189,7 +179,7 @@ pub fn run_sweep(words: &[String]) -> Result<()> {
         .and_then(|p| p.file_name())
         .map(|p| p.to_string_lossy().into_owned())
         .unwrap_or_default();
-    write_atomically(&a.svg, to_svg(&rows, &title).as_bytes())?;
+    write_atomically(&a.svg, to_svg(&rows, &title)?.as_bytes())?;
     if let Some(best) = fastest(&rows) {
         println!(
             "fastest: {} {}x{}x{} ({:.1} ms, {:.1} intersections/ray, {:.1} cells/ray); wrote {} and {}",
@@ -239,117 +229,51 @@ pub fn to_csv(rows: &[SweepRow]) -> String {
 /// One plotted quantity of a row.
 type Metric = fn(&SweepRow) -> f64;
 
-/// Three stacked panels sharing a logarithmic resolution axis.
-pub fn to_svg(rows: &[SweepRow], title: &str) -> String {
-    let (w, panel_h, left, top) = (720.0, 200.0, 70.0, 40.0);
-    let plot_w = w - left - 30.0;
-    let panels: [(&str, Metric); 3] = [
-        ("time (ms)", SweepRow::total_ms),
-        ("intersections per ray", |r| r.intersections_per_ray),
-        ("cells traversed per ray", |r| r.cells_per_ray),
+/// Three stacked panels sharing a logarithmic resolution axis: time,
+/// intersections per ray and cells per ray, one line per grid shape, the
+/// fastest row ringed in each.
+pub fn to_svg(rows: &[SweepRow], title: &str) -> Result<String> {
+    let panels: [(&str, bool, Metric); 3] = [
+        ("time (ms)", true, SweepRow::total_ms),
+        ("intersections per ray", true, |r| r.intersections_per_ray),
+        ("cells traversed per ray", false, |r| r.cells_per_ray),
     ];
-    let h = top + panels.len() as f64 * (panel_h + 50.0);
-    let rmin = rows.iter().map(|r| r.resolution).min().unwrap_or(1).max(1) as f64;
-    let rmax = rows.iter().map(|r| r.resolution).max().unwrap_or(1).max(2) as f64;
-    let x_of = |r: u32| left + ((r as f64).ln() - rmin.ln()) / (rmax.ln() - rmin.ln()).max(1e-9) * plot_w;
-    let mut s = String::new();
-    let _ = writeln!(
-        s,
-        r#"<svg xmlns="http://www.w3.org/2000/svg" width="{w}" height="{h}" font-family="sans-serif" font-size="12">"#
-    );
-    let _ = writeln!(s, r#"<rect width="100%" height="100%" fill="white"/>"#);
-    let _ = writeln!(
-        s,
-        r#"<text x="{left}" y="20" font-size="14">grid sweep: {}</text>"#,
-        xml_escape(title)
-    );
     let best = fastest(rows);
-    for (p, (label, value)) in panels.iter().enumerate() {
-        let y0 = top + p as f64 * (panel_h + 50.0);
-        // Logarithmic: the interesting part is the minimum, a factor of a
-        // hundred below the coarse-grid end.
-        let vmax = rows.iter().map(value).fold(1e-9f64, f64::max);
-        let vmin = rows
-            .iter()
-            .map(value)
-            .fold(f64::INFINITY, f64::min)
-            .clamp(1e-9, vmax / 1.5);
-        let y_of = |v: f64| y0 + panel_h - (v.max(vmin).ln() - vmin.ln()) / (vmax.ln() - vmin.ln()) * panel_h;
-        let _ = writeln!(
-            s,
-            r#"<rect x="{left}" y="{y0}" width="{plot_w}" height="{panel_h}" fill="none" stroke="black"/>"#
-        );
-        let _ = writeln!(s, r#"<text x="{left}" y="{}" >{label} (log scale)</text>"#, y0 - 6.0);
-        let _ = writeln!(
-            s,
-            r#"<text x="{}" y="{}" text-anchor="end">{vmax:.1}</text>"#,
-            left - 4.0,
-            y0 + 10.0
-        );
-        let _ = writeln!(
-            s,
-            r#"<text x="{}" y="{}" text-anchor="end">{vmin:.1}</text>"#,
-            left - 4.0,
-            y0 + panel_h
-        );
-        for r in resolution_ticks(rmin as u32, rmax as u32) {
-            let x = x_of(r);
-            let _ = writeln!(
-                s,
-                r#"<line x1="{x}" y1="{}" x2="{x}" y2="{}" stroke="black"/><text x="{x}" y="{}" text-anchor="middle">{r}</text>"#,
-                y0 + panel_h,
-                y0 + panel_h + 4.0,
-                y0 + panel_h + 16.0
-            );
-        }
-        for (shape, color) in [("cubic", "#1f5fbf"), ("proportional", "#d0621a")] {
-            let pts: Vec<String> = rows
+    let series = |value: Metric| {
+        [
+            ("cubic", "cubic r x r x r"),
+            ("proportional", "proportional to the box"),
+        ]
+        .into_iter()
+        .map(|(shape, label)| Series {
+            label: label.into(),
+            points: rows
                 .iter()
                 .filter(|r| r.shape == shape)
-                .map(|r| format!("{:.1},{:.1}", x_of(r.resolution), y_of(value(r))))
-                .collect();
-            let _ = writeln!(
-                s,
-                r#"<polyline points="{}" fill="none" stroke="{color}" stroke-width="2"/>"#,
-                pts.join(" ")
-            );
-        }
-        if let Some(b) = best {
-            let _ = writeln!(
-                s,
-                r#"<circle cx="{:.1}" cy="{:.1}" r="5" fill="none" stroke="red" stroke-width="2"/>"#,
-                x_of(b.resolution),
-                y_of(value(b))
-            );
-        }
-    }
-    let ly = h - 28.0;
-    let _ = writeln!(
-        s,
-        "<text x=\"{left}\" y=\"{ly}\"><tspan fill=\"#1f5fbf\">cubic r x r x r</tspan>   \
-         <tspan fill=\"#d0621a\">proportional to the box (r on the longest axis)</tspan>   \
-         <tspan fill=\"red\">o fastest{}</tspan></text>",
-        best.map(|b| format!(": {} {}x{}x{}", b.shape, b.cells[0], b.cells[1], b.cells[2]))
-            .unwrap_or_default()
-    );
-    let _ = writeln!(
-        s,
-        "<text x=\"{left}\" y=\"{}\">x axis: r, the cells along the longest axis (log scale)</text>",
-        ly + 16.0
-    );
-    s.push_str("</svg>\n");
-    s
-}
-
-fn resolution_ticks(lo: u32, hi: u32) -> Vec<u32> {
-    [1, 2, 4, 8, 16, 32, 64, 128, 256, 512, 1024]
-        .into_iter()
-        .filter(|&t| t >= lo && t <= hi)
+                .map(|r| (r.resolution as f64, value(r)))
+                .collect(),
+        })
         .collect()
-}
-
-fn xml_escape(s: &str) -> String {
-    s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;")
+    };
+    Figure {
+        title: format!("grid sweep: {title}"),
+        x_label: "r, cells along the longest axis".into(),
+        panels: panels
+            .into_iter()
+            .map(|(label, y_log, value)| Panel {
+                y_label: label.into(),
+                y_log,
+                series: series(value),
+                mark: best.map(|b| {
+                    (
+                        (b.resolution as f64, value(b)),
+                        format!("fastest: {} {}x{}x{}", b.shape, b.cells[0], b.cells[1], b.cells[2]),
+                    )
+                }),
+            })
+            .collect(),
+    }
+    .to_svg()
 }
 
 #[cfg(test)]
@@ -382,7 +306,7 @@ mod tests {
         let csv = to_csv(&rows);
         assert_eq!(csv.lines().count(), 4);
         assert!(csv.contains("cubic,4,4,4,4,64,0.000,10.000,10.000,2.500,4.000,1.000"));
-        let svg = to_svg(&rows, "t<est>");
+        let svg = to_svg(&rows, "t<est>").unwrap();
         assert!(svg.contains("t&lt;est&gt;"));
         assert!(svg.contains(": cubic 4x4x4"));
     }

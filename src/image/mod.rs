@@ -46,19 +46,22 @@ impl ImageFormat {
 /// extension and an existing folder.
 pub fn check_output_path(path: &Path) -> Result<()> {
     ImageFormat::from_path(path)?;
+    check_output_dir(path)
+}
+
+/// Checks, before any work, that a file can be made at `path`: its folder
+/// exists and `path` is not itself a folder.
+pub fn check_output_dir(path: &Path) -> Result<()> {
     let dir = parent_dir(path);
     if !dir.is_dir() {
         return Err(Error::Usage(format!(
-            "{}: cannot write the image: folder {} does not exist",
+            "{}: cannot write it: folder {} does not exist",
             path.display(),
             dir.display()
         )));
     }
     if path.is_dir() {
-        return Err(Error::Usage(format!(
-            "{}: is a folder, not an image file",
-            path.display()
-        )));
+        return Err(Error::Usage(format!("{}: is a folder, not a file", path.display())));
     }
     Ok(())
 }

@@ -5,7 +5,8 @@
 //! Choices where the course is silent (see the README): Noise and Marble
 //! clamp their value to [0, 1]; Wood rings go around the texture-space y
 //! axis; reflective and transparent colours blend with the same weight, and
-//! the index of refraction comes from the part with the larger weight.
+//! the index of refraction and the glossy blur come from the part with the
+//! larger weight.
 
 use super::noise::octave_noise;
 use crate::scene::{MaterialDesc, NoiseKind, PhongDesc};
@@ -19,6 +20,8 @@ pub struct Surface {
     pub reflective: Vec3,
     pub transparent: Vec3,
     pub index_of_refraction: f32,
+    /// Glossy cone half-angle, in radians.
+    pub blur: f32,
 }
 
 impl Surface {
@@ -28,6 +31,7 @@ impl Surface {
             reflective: p.reflective,
             transparent: p.transparent,
             index_of_refraction: p.index_of_refraction,
+            blur: p.blur.to_radians(),
         }
     }
 }
@@ -96,6 +100,7 @@ impl Materials {
                     } else {
                         sb.index_of_refraction
                     },
+                    blur: if w >= 0.5 { sa.blur } else { sb.blur },
                 }
             }
         }

@@ -9,6 +9,7 @@ pub mod camera;
 pub mod light;
 pub mod material;
 pub mod noise;
+pub mod points;
 pub mod progress;
 pub mod sampling;
 pub mod shade;
@@ -16,6 +17,7 @@ pub mod visualize;
 
 pub use camera::Camera;
 pub use material::Materials;
+pub use points::Pattern;
 pub use progress::{Progress, ProgressMode};
 pub use sampling::{Filter, SampleRng, Sampler};
 pub use shade::{ShadingOptions, Tracer};
@@ -241,7 +243,10 @@ pub fn render(scene: &Scene, tracer: &Tracer, width: u32, height: u32, progress:
     // rays, so no ray's statistics depend on its row's width.
     let paired = scene.camera.rays_share_origin();
     // Each pixel's random numbers (an area light's samples) are its own.
-    let rng = |i: u32, j: u32| SampleRng::new(0, (height - 1 - j) as u64 * width as u64 + i as u64, 0);
+    let rng = |i: u32, j: u32| {
+        let pixel = (height - 1 - j) as u64 * width as u64 + i as u64;
+        SampleRng::new(0, pixel, 0, 1, Pattern::Stratified)
+    };
     render_runs(width, height, progress, |i0, i1, j, stats, out| {
         let mut i = i0;
         while paired && i + 1 < i1 {
@@ -267,22 +272,51 @@ pub fn render(scene: &Scene, tracer: &Tracer, width: u32, height: u32, progress:
 /// Ray traces the scene with `sampling.sampler`'s samples in every pixel and
 /// reconstructs each pixel through `sampling.filter`. Returns the frame
 /// (each pixel's colour filtered, its depth and normal those of its first
-/// sample), every sample (rows from the top, `sampler.count()` to a pixel)
-/// and the statistics. [`Sampling::ONE`] gives exactly [`render`]'s frame.
+/// sample) and the statistics. [`Sampling::ONE`] gives exactly [`render`]'s
+/// frame. Without a filter only one pixel's samples are held at a time, so
+/// memory does not grow with the sample count.
 pub fn render_sampled(
+    scene: &Scene,
+    tracer: &Tracer,
+    size: (u32, u32),
+    sampling: &Sampling,
+    progress: &Progress,
+) -> (Frame, RayStats) {
+    let (frame, _, stats) = sample_frame(scene, tracer, size, sampling, progress, false);
+    (frame, stats)
+}
+
+/// [`render_sampled`], also returning every sample (rows from the top,
+/// `sampler.count()` to a pixel), for the picture of where they fell.
+pub fn render_sampled_keeping(
+    scene: &Scene,
+    tracer: &Tracer,
+    size: (u32, u32),
+    sampling: &Sampling,
+    progress: &Progress,
+) -> (Frame, Vec<SubSample>, RayStats) {
+    sample_frame(scene, tracer, size, sampling, progress, true)
+}
+
+fn sample_frame(
     scene: &Scene,
     tracer: &Tracer,
     (width, height): (u32, u32),
     sampling: &Sampling,
     progress: &Progress,
+    keep: bool,
 ) -> (Frame, Vec<SubSample>, RayStats) {
     if sampling.sampler == Sampler::Center && sampling.filter.is_none() && sampling.seed == 0 {
         let (frame, stats) = render(scene, tracer, width, height, progress);
-        let subs = frame.centre_samples();
+        let subs = if keep { frame.centre_samples() } else { Vec::new() };
         return (frame, subs, stats);
     }
     let tmin = scene.camera.tmin();
     let n = sampling.sampler.count() as usize;
+    // A pixel's samples are held until the end only where a filter or the
+    // caller needs them; otherwise each pixel is reduced to its mean at once.
+    let hold = keep || sampling.filter.is_some();
+    let per_pixel = if hold { n } else { 1 };
     let side = width.max(height) as f32;
     // Through the lens where the camera has one, which takes the sample's
     // next two numbers.
@@ -311,34 +345,48 @@ pub fn render_sampled(
     // as `render` pairs neighbouring pixels; which samples pair depends on
     // the sample index only.
     let paired = scene.camera.rays_share_origin();
-    let (subs, stats) = render_tiles(width, height, n, blank, progress, |i0, i1, j, stats, out| {
+    let (subs, stats) = render_tiles(width, height, per_pixel, blank, progress, |i0, i1, j, stats, out| {
+        let mut own = Vec::with_capacity(n);
         for i in i0..i1 {
             let pixel = (height - 1 - j) as u64 * width as u64 + i as u64;
             let offset = |k: usize| sampling.sampler.offset(pixel, k as u32, sampling.seed);
-            let rng = |k: usize| SampleRng::new(sampling.seed, pixel, k as u32);
+            let rng = |k: usize| SampleRng::new(sampling.seed, pixel, k as u32, n as u32, sampling.sampler.pattern());
+            own.clear();
             let mut k = 0;
             while paired && k + 1 < n {
                 let (oa, ob) = (offset(k), offset(k + 1));
                 let (mut ra, mut rb) = (rng(k), rng(k + 1));
                 let (a, b) = (eye_ray(i, j, oa, &mut ra), eye_ray(i, j, ob, &mut rb));
                 let [sa, sb] = tracer.trace_eye_pair([&a, &b], tmin, [&mut ra, &mut rb], stats);
-                out.extend([sub(oa, sa), sub(ob, sb)]);
+                own.extend([sub(oa, sa), sub(ob, sb)]);
                 k += 2;
             }
             for k in k..n {
                 let o = offset(k);
                 let mut r = rng(k);
                 let ray = eye_ray(i, j, o, &mut r);
-                out.push(sub(o, tracer.trace_eye(&ray, tmin, paired, &mut r, stats)));
+                own.push(sub(o, tracer.trace_eye(&ray, tmin, paired, &mut r, stats)));
+            }
+            if hold {
+                out.extend_from_slice(&own);
+            } else {
+                let mut first = own[0];
+                first.sample.color = sampling::own_mean(&own);
+                out.push(first);
             }
         }
     });
-    let colors = sampling::reconstruct(width, height, n, &subs, sampling.filter);
-    let samples = colors
-        .into_iter()
-        .zip(subs.chunks(n))
-        .map(|(color, own)| Sample { color, ..own[0].sample })
-        .collect();
+    let samples = if hold {
+        let colors = sampling::reconstruct(width, height, n, &subs, sampling.filter);
+        colors
+            .into_iter()
+            .zip(subs.chunks(n))
+            .map(|(color, own)| Sample { color, ..own[0].sample })
+            .collect()
+    } else {
+        subs.iter().map(|s| s.sample).collect()
+    };
+    let subs = if keep { subs } else { Vec::new() };
     (Frame { width, height, samples }, subs, stats)
 }
 

@@ -12,6 +12,7 @@
 //! any thread count and any tiling, and for the same seed on every run.
 
 use super::SubSample;
+use super::points::{Pattern, PointSet, hash4, unit_of};
 use glam::Vec3;
 use rayon::prelude::*;
 
@@ -26,6 +27,8 @@ pub enum Sampler {
     Uniform(u32),
     /// One sample at random inside each cell of a √n × √n grid.
     Jittered(u32),
+    /// `n` Owen-scrambled Sobol' points (best where `n` is a power of two).
+    Sobol(u32),
 }
 
 /// How samples become pixels.
@@ -44,7 +47,18 @@ impl Sampler {
     pub fn count(self) -> u32 {
         match self {
             Sampler::Center => 1,
-            Sampler::Random(n) | Sampler::Uniform(n) | Sampler::Jittered(n) => n,
+            Sampler::Random(n) | Sampler::Uniform(n) | Sampler::Jittered(n) | Sampler::Sobol(n) => n,
+        }
+    }
+
+    /// How the random numbers after the pixel offset are spread over the
+    /// pixel's samples: independent for the random sampler, Sobol' for the
+    /// Sobol' sampler, stratified for the others.
+    pub fn pattern(self) -> Pattern {
+        match self {
+            Sampler::Random(_) => Pattern::Random,
+            Sampler::Sobol(_) => Pattern::Sobol,
+            Sampler::Center | Sampler::Uniform(_) | Sampler::Jittered(_) => Pattern::Stratified,
         }
     }
 
@@ -55,6 +69,16 @@ impl Sampler {
         match self {
             Sampler::Center => (0.5, 0.5),
             Sampler::Random(_) => (random(0), random(1)),
+            Sampler::Sobol(n) => PointSet {
+                seed,
+                pixel,
+                sample: k,
+                samples: n,
+                per_sample: 1,
+                pair: 0,
+                pattern: Pattern::Sobol,
+            }
+            .point(0),
             Sampler::Uniform(n) | Sampler::Jittered(n) => {
                 let side = n.isqrt();
                 let (a, b) = (k % side, k / side);
@@ -106,64 +130,65 @@ impl Filter {
 }
 
 /// The random numbers of one sample's ray tree: the pixel offset takes
-/// dimensions 0 and 1, and every later use (an area light's samples, in
-/// the order the tree is shaded) takes the next ones, so each sample's
-/// numbers are its own and the same on every run.
+/// dimension pair 0, and every later use (the lens, an area light's
+/// samples, a glossy bounce, in the order the tree is shaded) takes the
+/// next pair, spread across the pixel's samples by the sampler's
+/// [`Pattern`] ([`super::points`]).
 #[derive(Clone, Copy, Debug)]
 pub struct SampleRng {
     seed: u64,
     pixel: u64,
     sample: u32,
-    next_dim: u32,
+    samples: u32,
+    pattern: Pattern,
+    next_pair: u32,
 }
 
 impl SampleRng {
-    pub fn new(seed: u64, pixel: u64, sample: u32) -> Self {
+    /// Sample `sample` of the `samples` of pixel `pixel`.
+    pub fn new(seed: u64, pixel: u64, sample: u32, samples: u32, pattern: Pattern) -> Self {
         SampleRng {
             seed,
             pixel,
             sample,
-            next_dim: 2,
+            samples,
+            pattern,
+            next_pair: 1,
         }
     }
 
-    /// The next two numbers in `[0, 1)`.
-    pub fn next2(&mut self) -> (f32, f32) {
-        let d = self.next_dim;
-        self.next_dim += 2;
-        (
-            unit_random(self.seed, self.pixel, self.sample, d),
-            unit_random(self.seed, self.pixel, self.sample, d + 1),
-        )
+    /// The next dimension pair, from which this sample takes `per_sample`
+    /// points: the pixel's `samples x per_sample` points of that pair are
+    /// spread together.
+    pub fn next_set(&mut self, per_sample: u32) -> PointSet {
+        let pair = self.next_pair;
+        self.next_pair += 1;
+        PointSet {
+            seed: self.seed,
+            pixel: self.pixel,
+            sample: self.sample,
+            samples: self.samples,
+            per_sample: per_sample.max(1),
+            pair,
+            pattern: self.pattern,
+        }
     }
-}
 
-/// Point `m` of `n` over the unit square: jittered in a √n x √n grid where
-/// `n` is a perfect square, uniformly at random otherwise.
-pub fn stratified(m: u32, n: u32, (u, v): (f32, f32)) -> (f32, f32) {
-    let side = n.isqrt();
-    if side * side != n {
-        return (u, v);
+    /// The next two numbers in `[0, 1)`: one point of the next pair.
+    pub fn next2(&mut self) -> (f32, f32) {
+        self.next_set(1).point(0)
     }
-    let (a, b) = ((m % side) as f32, (m / side) as f32);
-    ((a + u) / side as f32, (b + v) / side as f32)
 }
 
 /// A number in `[0, 1)` that depends only on its four arguments: the
 /// seed, the pixel, the sample and the dimension (0 for x, 1 for y).
-/// SplitMix64's finaliser over a mix of the four, so neighbouring pixels
-/// and samples are uncorrelated.
 pub fn unit_random(seed: u64, pixel: u64, sample: u32, dim: u32) -> f32 {
-    let mix = |mut z: u64| {
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        z ^ (z >> 31)
-    };
-    let key = mix(seed.wrapping_add(0x9e37_79b9_7f4a_7c15));
-    let key = mix(key ^ pixel.wrapping_mul(0xd1b5_4a32_d192_ed03));
-    let key = mix(key ^ ((sample as u64) << 32 | dim as u64));
-    // The top 24 bits: every value exact in f32, and below 1.
-    (key >> 40) as f32 / (1u64 << 24) as f32
+    unit_of(hash4(seed, pixel, sample as u64, dim as u64))
+}
+
+/// The mean colour of one pixel's samples.
+pub fn own_mean(own: &[SubSample]) -> Vec3 {
+    own.iter().map(|s| s.sample.color).sum::<Vec3>() / own.len() as f32
 }
 
 /// Each pixel's colour from the samples (`per_pixel` to a pixel, rows
@@ -172,10 +197,7 @@ pub fn unit_random(seed: u64, pixel: u64, sample: u32, dim: u32) -> f32 {
 /// of its own samples too.
 pub fn reconstruct(width: u32, height: u32, per_pixel: usize, subs: &[SubSample], filter: Option<Filter>) -> Vec<Vec3> {
     let (w, h) = (width as i64, height as i64);
-    let own_mean = |p: usize| {
-        let own = &subs[p * per_pixel..(p + 1) * per_pixel];
-        own.iter().map(|s| s.sample.color).sum::<Vec3>() / per_pixel as f32
-    };
+    let own_mean = |p: usize| own_mean(&subs[p * per_pixel..(p + 1) * per_pixel]);
     (0..width as usize * height as usize)
         .into_par_iter()
         .map(|p| {

@@ -3,7 +3,7 @@
 
 use super::light::{Illumination, illuminate};
 use super::material::Materials;
-use super::sampling::{SampleRng, stratified};
+use super::sampling::SampleRng;
 use crate::accel::Accelerator;
 use crate::geometry::Ray;
 use crate::scene::LightDesc;
@@ -84,6 +84,17 @@ pub fn refract(d: Vec3, normal: Vec3, current_ior: f32, material_ior: f32) -> Op
     }
     let t = (eta * cos - k.sqrt()) * n - eta * i;
     Some((t.normalize(), eta_t))
+}
+
+/// A direction drawn uniformly over the solid angle of the cone of
+/// half-angle `half_angle` (radians) around the unit vector `axis`, from
+/// two numbers in `[0, 1)`.
+pub fn cone_direction(axis: Vec3, half_angle: f32, (u, v): (f32, f32)) -> Vec3 {
+    let cos_theta = 1.0 - u * (1.0 - half_angle.cos());
+    let sin_theta = (1.0 - cos_theta * cos_theta).max(0.0).sqrt();
+    let phi = std::f32::consts::TAU * v;
+    let (a, b) = axis.any_orthonormal_pair();
+    (axis * cos_theta + (a * phi.cos() + b * phi.sin()) * sin_theta).normalize()
 }
 
 /// Where a secondary ray stands in its tree: how deep, its weight, and the
@@ -178,10 +189,13 @@ impl Tracer<'_> {
         let p = ray.at(hit.t);
         let d = ray.direction();
         let geometric = self.world.normal_at(hit, ray);
+        // Smooth meshes light by the interpolated normal; which side was
+        // hit, and where secondary rays start, follow the geometric one.
+        let shading = self.world.shading_normal(hit, p, geometric);
         let n = if self.options.shade_back && geometric.dot(d) > 0.0 {
-            -geometric
+            -shading
         } else {
-            geometric
+            shading
         };
         let material = self.world.material_of(hit.prim);
         let surface = self.materials.surface(material, p);
@@ -211,11 +225,13 @@ impl Tracer<'_> {
         };
         for light in self.lights {
             if let LightDesc::Quad { .. } = light {
-                // The mean over the light's points, stratified.
+                // The mean over the light's points, spread over this
+                // pixel's samples together.
                 let n_samples = self.options.light_samples.max(1);
+                let points = rng.next_set(n_samples);
                 let mut sum = Vec3::ZERO;
                 for m in 0..n_samples {
-                    let st = stratified(m, n_samples, rng.next2());
+                    let st = points.point(m);
                     if let Some((diffuse, specular)) = direct(illuminate(light, p, st), stats) {
                         sum += diffuse + specular;
                     }
@@ -230,8 +246,18 @@ impl Tracer<'_> {
         if depth < self.options.bounces {
             if surface.reflective != Vec3::ZERO {
                 let w = weight * surface.reflective.length();
-                if w >= self.options.min_weight {
-                    let r = reflect(d, geometric);
+                // About the shading normal, unless that would send the ray
+                // through the surface it leaves.
+                let mirror = match reflect(d, shading) {
+                    r if r.dot(geometric) * d.dot(geometric) < 0.0 => r,
+                    _ => reflect(d, geometric),
+                };
+                // A glossy ray that would leave through the surface is
+                // dropped: it adds nothing, as a lobe cut by the horizon.
+                let r = self.glossy(mirror, geometric, surface.blur, rng);
+                if w >= self.options.min_weight
+                    && let Some(r) = r
+                {
                     let child = Ray::new(offset_origin(p, geometric, r), r);
                     let next = Bounce {
                         depth: depth + 1,
@@ -244,7 +270,8 @@ impl Tracer<'_> {
             if surface.transparent != Vec3::ZERO {
                 let w = weight * surface.transparent.length();
                 if w >= self.options.min_weight
-                    && let Some((t, new_ior)) = refract(d, geometric, ior, surface.index_of_refraction)
+                    && let Some((clear, new_ior)) = self.refract_through(d, shading, geometric, ior, surface)
+                    && let Some(t) = self.glossy(clear, geometric, surface.blur, rng)
                 {
                     let child = Ray::new(offset_origin(p, geometric, t), t);
                     let next = Bounce {
@@ -257,6 +284,35 @@ impl Tracer<'_> {
             }
         }
         color
+    }
+
+    /// The refracted direction about the shading normal, or about the
+    /// geometric one where the first would not cross the surface.
+    fn refract_through(
+        &self,
+        d: Vec3,
+        shading: Vec3,
+        geometric: Vec3,
+        ior: f32,
+        surface: super::material::Surface,
+    ) -> Option<(Vec3, f32)> {
+        let crosses = |t: Vec3| t.dot(geometric) * d.dot(geometric) > 0.0;
+        match refract(d, shading, ior, surface.index_of_refraction) {
+            Some((t, new_ior)) if shading == geometric || crosses(t) => Some((t, new_ior)),
+            _ => refract(d, geometric, ior, surface.index_of_refraction),
+        }
+    }
+
+    /// The direction a secondary ray takes around the perfect one: itself
+    /// for `blur` 0 (no random numbers used), else drawn from the cone,
+    /// `None` where the drawn direction crosses to the other side of the
+    /// surface than `perfect`.
+    fn glossy(&self, perfect: Vec3, normal: Vec3, blur: f32, rng: &mut SampleRng) -> Option<Vec3> {
+        if blur == 0.0 {
+            return Some(perfect);
+        }
+        let dir = cone_direction(perfect, blur, rng.next2());
+        (dir.dot(normal) * perfect.dot(normal) > 0.0).then_some(dir)
     }
 }
 
@@ -282,6 +338,31 @@ mod tests {
         let (t, ior) = refract(d, Vec3::Y, 1.0, 1.5).unwrap();
         assert_eq!(ior, 1.5);
         assert!((t.x - (0.5f32.sqrt() / 1.5)).abs() < 1e-6);
+    }
+
+    #[test]
+    fn cone_directions_fill_the_cone_uniformly() {
+        let axis = Vec3::new(1.0, 2.0, -0.5).normalize();
+        let half = 20f32.to_radians();
+        let n = 64;
+        let (mut inner, mut mean) = (0, Vec3::ZERO);
+        for a in 0..n {
+            for b in 0..n {
+                let uv = ((a as f32 + 0.5) / n as f32, (b as f32 + 0.5) / n as f32);
+                let d = cone_direction(axis, half, uv);
+                assert!((d.length() - 1.0).abs() < 1e-5);
+                let angle = d.dot(axis).clamp(-1.0, 1.0).acos();
+                assert!(angle <= half + 1e-4, "{angle}");
+                // Uniform in solid angle: the inner cone whose cap has half
+                // the area holds half the directions.
+                let half_cap = (1.0 - 0.5 * (1.0 - half.cos())).acos();
+                inner += (angle < half_cap) as u32;
+                mean += d;
+            }
+        }
+        assert!((inner as f32 / (n * n) as f32 - 0.5).abs() < 0.02, "{inner}");
+        assert!(mean.normalize().dot(axis) > 0.9999);
+        assert!((cone_direction(axis, 0.0, (0.3, 0.7)) - axis).length() < 1e-6);
     }
 
     #[test]

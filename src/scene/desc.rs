@@ -19,6 +19,8 @@ pub struct SceneDesc {
     pub root: Option<ObjectDesc>,
     /// Things the course parser would also have printed as warnings.
     pub warnings: Vec<String>,
+    /// How meshes are shaded (`--smooth`, `--flat`); not part of the file.
+    pub mesh_normals: MeshNormals,
 }
 
 impl Default for SceneDesc {
@@ -31,6 +33,7 @@ impl Default for SceneDesc {
             materials: Vec::new(),
             root: None,
             warnings: Vec::new(),
+            mesh_normals: MeshNormals::File,
         }
     }
 }
@@ -88,6 +91,9 @@ pub struct PhongDesc {
     pub reflective: Vec3,
     pub transparent: Vec3,
     pub index_of_refraction: f32,
+    /// Half-angle in degrees of the cone reflected and refracted rays are
+    /// drawn from; 0 is a perfect mirror and a clear refraction.
+    pub blur: f32,
 }
 
 impl Default for PhongDesc {
@@ -99,6 +105,7 @@ impl Default for PhongDesc {
             reflective: Vec3::ZERO,
             transparent: Vec3::ZERO,
             index_of_refraction: 1.0,
+            blur: 0.0,
         }
     }
 }
@@ -140,6 +147,43 @@ pub struct Mesh {
     pub path: PathBuf,
     pub positions: Vec<Vec3>,
     pub triangles: Vec<[u32; 3]>,
+    /// Vertex normals as the file gives them (not normalised).
+    pub normals: Vec<Vec3>,
+    /// Each triangle's corner normals (indices into `normals`, or
+    /// [`NO_NORMALS`] for a flat triangle); empty when the whole mesh is flat.
+    pub corner_normals: Vec<[u32; 3]>,
+}
+
+/// A triangle of a mesh that has no vertex normals.
+pub const NO_NORMALS: [u32; 3] = [u32::MAX; 3];
+
+impl Mesh {
+    /// Area-weighted vertex normals: at each vertex the sum of the
+    /// unnormalised normals of the triangles around it (the corners of
+    /// triangle k are then `triangles[k]`).
+    pub fn area_weighted_normals(&self) -> Vec<Vec3> {
+        let mut sums = vec![Vec3::ZERO; self.positions.len()];
+        for t in &self.triangles {
+            let [a, b, c] = t.map(|i| self.positions[i as usize]);
+            let n = (b - a).cross(c - a);
+            for &i in t {
+                sums[i as usize] += n;
+            }
+        }
+        sums
+    }
+}
+
+/// Which vertex normals meshes are shaded with.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum MeshNormals {
+    /// The file's, where it has them; flat elsewhere.
+    #[default]
+    File,
+    /// The file's, and area-weighted ones for meshes without any.
+    Smooth,
+    /// None: every mesh flat.
+    Flat,
 }
 
 /// The object tree. Materials are captured at parse time, as in the course

@@ -6,7 +6,7 @@
 //! exactly; a sphere under a similarity stays a sphere, under anything else
 //! it becomes an [`Ellipsoid`] that keeps its inverse matrix.
 
-use super::desc::{ObjectDesc, SceneDesc};
+use super::desc::{MeshNormals, NO_NORMALS, ObjectDesc, SceneDesc};
 use crate::error::{Error, Result};
 use crate::geometry::{Ellipsoid, Plane, Sphere, Triangle};
 use crate::world::{PrimRef, World};
@@ -15,7 +15,7 @@ use glam::{Affine3A, Mat3, Mat4, Vec3};
 pub fn flatten(scene: &SceneDesc) -> Result<World> {
     let mut world = World::default();
     if let Some(root) = &scene.root {
-        walk(root, Mat4::IDENTITY, &mut world)?;
+        walk(root, Mat4::IDENTITY, scene.mesh_normals, &mut world)?;
     }
     if world.primitive_count() as u64 > PrimRef::MAX_INDEX as u64 {
         return Err(Error::Invalid(format!(
@@ -50,15 +50,15 @@ fn singular() -> Error {
     )
 }
 
-fn walk(obj: &ObjectDesc, m: Mat4, world: &mut World) -> Result<()> {
+fn walk(obj: &ObjectDesc, m: Mat4, normals_mode: MeshNormals, world: &mut World) -> Result<()> {
     let linear = Mat3::from_mat4(m);
     match obj {
         ObjectDesc::Group(children) => {
             for c in children {
-                walk(c, m, world)?;
+                walk(c, m, normals_mode, world)?;
             }
         }
-        ObjectDesc::Transform { matrix, child } => walk(child, m * *matrix, world)?,
+        ObjectDesc::Transform { matrix, child } => walk(child, m * *matrix, normals_mode, world)?,
         ObjectDesc::Sphere {
             center,
             radius,
@@ -102,9 +102,33 @@ fn walk(obj: &ObjectDesc, m: Mat4, world: &mut World) -> Result<()> {
         }
         ObjectDesc::Mesh { mesh, material } => {
             world.triangles.reserve(mesh.triangles.len());
+            let first = world.triangles.len();
             for tri in &mesh.triangles {
                 let v = tri.map(|i| mesh.positions[i as usize]);
                 push_triangle(world, m, &v, *material);
+            }
+            let computed;
+            let (normals, corners) = match normals_mode {
+                MeshNormals::Flat => (&[][..], &[][..]),
+                MeshNormals::Smooth if mesh.corner_normals.is_empty() => {
+                    computed = mesh.area_weighted_normals();
+                    (&computed[..], &mesh.triangles[..])
+                }
+                _ => (&mesh.normals[..], &mesh.corner_normals[..]),
+            };
+            if !corners.is_empty() {
+                // Normals go through the inverse transpose, as the
+                // triangles' own normals do.
+                let to_world = Mat3::from_mat4(m).inverse().transpose();
+                let normals: Vec<Vec3> = normals.iter().map(|&n| (to_world * n).normalize_or_zero()).collect();
+                world.vertex_normals.resize(first, World::FLAT);
+                world.vertex_normals.extend(corners.iter().map(|c| {
+                    if *c == NO_NORMALS {
+                        World::FLAT
+                    } else {
+                        c.map(|i| normals[i as usize])
+                    }
+                }));
             }
         }
     }
@@ -150,7 +174,7 @@ mod tests {
             }),
         };
         let mut world = World::default();
-        walk(&obj, Mat4::IDENTITY, &mut world).unwrap();
+        walk(&obj, Mat4::IDENTITY, MeshNormals::File, &mut world).unwrap();
         assert_eq!(world.planes[0].normal, Vec3::Y);
         assert!((world.planes[0].offset - 1.0).abs() < 1e-6);
     }

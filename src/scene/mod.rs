@@ -6,6 +6,7 @@ pub mod flatten;
 pub mod lexer;
 pub mod obj;
 pub mod parser;
+pub mod ply;
 
 pub use desc::*;
 pub use flatten::flatten;

@@ -7,13 +7,15 @@
 //! f 1 2 3              f 1/1/1 2/2/2 3/3/3 4/4/4   f -3 -2 -1   f 1//1 2//2 3//3
 //! ```
 //!
-//! Only positions and faces matter to the ray tracer (flat shading), so
-//! normals, texture coordinates, groups and material libraries are read past.
+//! Positions, vertex normals and faces matter to the ray tracer: a face
+//! whose every corner names a normal (`f a//n`, `f a/t/n`) is shaded
+//! smoothly; texture coordinates, groups and material libraries are read
+//! past.
 //! Polygons are fan-triangulated; negative indices count back from the last
 //! vertex defined so far. Anything else is an error with file, line and
 //! column.
 
-use super::desc::Mesh;
+use super::desc::{Mesh, NO_NORMALS};
 use crate::error::{Error, Location, Result};
 use glam::Vec3;
 use std::path::Path;
@@ -25,7 +27,6 @@ pub fn read_obj_file(path: &Path) -> Result<Mesh> {
 
 /// Statements that carry nothing a flat-shaded ray tracer uses.
 const IGNORED: &[&str] = &[
-    "vn",
     "vt",
     "vp",
     "o",
@@ -62,12 +63,72 @@ const IGNORED: &[&str] = &[
     "usemap",
 ];
 
+/// A positive index (checked once the whole file is read, as exporters may
+/// write faces before the vertices they use) or a negative one, resolved
+/// against the `count` items defined so far. `what` names the list.
+fn resolve_index(
+    word: &str,
+    count: usize,
+    what: &str,
+    largest: &mut Option<(u64, u32, u32)>,
+    (line, column): (usize, usize),
+) -> std::result::Result<u32, String> {
+    let index: i64 = word
+        .parse()
+        .map_err(|_| format!("expected a {what} index, found `{word}`"))?;
+    let resolved = if index > 0 {
+        let i = index as u64 - 1;
+        if largest.is_none_or(|(m, _, _)| i > m) {
+            *largest = Some((i, line as u32, column as u32));
+        }
+        i
+    } else if index < 0 {
+        let back = index.unsigned_abs();
+        if back > count as u64 {
+            return Err(format!(
+                "{what} index {index} reaches before the first {what} ({count} defined so far)"
+            ));
+        }
+        count as u64 - back
+    } else {
+        return Err(format!("{what} index 0 is invalid: OBJ indices start at 1"));
+    };
+    if resolved > u32::MAX as u64 - 1 {
+        return Err(format!("{what} index {index} is too large"));
+    }
+    Ok(resolved as u32)
+}
+
+/// Three finite numbers after a keyword.
+fn three_numbers<'a>(
+    words: &mut impl Iterator<Item = (&'a str, usize)>,
+    keyword: &str,
+    end_column: usize,
+) -> std::result::Result<Vec3, (usize, String)> {
+    let mut xyz = [0f32; 3];
+    for (i, c) in xyz.iter_mut().enumerate() {
+        let Some((w, col)) = words.next() else {
+            return Err((
+                end_column,
+                format!("expected 3 coordinates after `{keyword}`, found {i}"),
+            ));
+        };
+        *c = match w.parse::<f32>() {
+            Ok(v) if v.is_finite() => v,
+            _ => return Err((col, format!("expected a finite number, found `{w}`"))),
+        };
+    }
+    Ok(Vec3::from_array(xyz))
+}
+
 pub fn parse_obj(text: &str, path: &Path) -> Result<Mesh> {
     let mut positions: Vec<Vec3> = Vec::new();
+    let mut normals: Vec<Vec3> = Vec::new();
     let mut triangles: Vec<[u32; 3]> = Vec::new();
-    // Positive indices are checked once all vertices are known (some
-    // exporters write faces before the vertices they use); remember where.
-    let mut max_index: Option<(u64, u32, u32)> = None;
+    let mut corner_normals: Vec<[u32; 3]> = Vec::new();
+    // The largest positive index of each list and where it was written.
+    let mut largest_vertex: Option<(u64, u32, u32)> = None;
+    let mut largest_normal: Option<(u64, u32, u32)> = None;
     let err = |line: usize, column: usize, message: String| Error::Parse {
         location: Location {
             file: path.to_path_buf(),
@@ -77,6 +138,7 @@ pub fn parse_obj(text: &str, path: &Path) -> Result<Mesh> {
         message,
     };
     let mut face: Vec<u32> = Vec::with_capacity(8);
+    let mut face_normals: Vec<u32> = Vec::with_capacity(8);
     for (line_no, raw) in text.lines().enumerate() {
         let line_no = line_no + 1;
         let line = raw.split('#').next().unwrap_or("");
@@ -84,63 +146,35 @@ pub fn parse_obj(text: &str, path: &Path) -> Result<Mesh> {
         let Some((keyword, kcol)) = words.next() else {
             continue;
         };
+        let end = line.trim_end().len() + 1;
         match keyword {
             "v" => {
-                let mut xyz = [0f32; 3];
-                for (i, c) in xyz.iter_mut().enumerate() {
-                    let Some((w, col)) = words.next() else {
-                        return Err(err(
-                            line_no,
-                            line.trim_end().len() + 1,
-                            format!("expected 3 coordinates after `v`, found {i}"),
-                        ));
-                    };
-                    *c = match w.parse::<f32>() {
-                        Ok(v) if v.is_finite() => v,
-                        _ => {
-                            return Err(err(line_no, col, format!("expected a finite number, found `{w}`")));
-                        }
-                    };
-                }
-                positions.push(Vec3::from_array(xyz));
+                let p = three_numbers(&mut words, "v", end).map_err(|(col, m)| err(line_no, col, m))?;
+                positions.push(p);
+            }
+            "vn" => {
+                let n = three_numbers(&mut words, "vn", end).map_err(|(col, m)| err(line_no, col, m))?;
+                normals.push(n);
             }
             "f" | "fo" => {
                 face.clear();
+                face_normals.clear();
+                let mut every_corner_has_a_normal = true;
                 for (w, col) in words {
-                    let first = w.split('/').next().unwrap_or("");
-                    let index: i64 = first
-                        .parse()
-                        .map_err(|_| err(line_no, col, format!("expected a vertex index, found `{w}`")))?;
-                    let resolved = if index > 0 {
-                        let i = index as u64 - 1;
-                        if max_index.is_none_or(|(m, _, _)| i > m) {
-                            max_index = Some((i, line_no as u32, col as u32));
+                    let mut parts = w.split('/');
+                    let vertex = parts.next().unwrap_or("");
+                    let at = (line_no, col);
+                    let v = resolve_index(vertex, positions.len(), "vertex", &mut largest_vertex, at)
+                        .map_err(|m| err(line_no, col, m))?;
+                    face.push(v);
+                    match parts.nth(1).filter(|n| !n.is_empty()) {
+                        Some(n) => {
+                            let n = resolve_index(n, normals.len(), "normal", &mut largest_normal, at)
+                                .map_err(|m| err(line_no, col, m))?;
+                            face_normals.push(n);
                         }
-                        i
-                    } else if index < 0 {
-                        let back = index.unsigned_abs();
-                        if back > positions.len() as u64 {
-                            return Err(err(
-                                line_no,
-                                col,
-                                format!(
-                                    "vertex index {index} reaches before the first vertex ({} defined so far)",
-                                    positions.len()
-                                ),
-                            ));
-                        }
-                        positions.len() as u64 - back
-                    } else {
-                        return Err(err(
-                            line_no,
-                            col,
-                            "vertex index 0 is invalid: OBJ indices start at 1".into(),
-                        ));
-                    };
-                    if resolved > u32::MAX as u64 - 1 {
-                        return Err(err(line_no, col, format!("vertex index {index} is too large")));
+                        None => every_corner_has_a_normal = false,
                     }
-                    face.push(resolved as u32);
                 }
                 if face.len() < 3 {
                     return Err(err(
@@ -149,8 +183,17 @@ pub fn parse_obj(text: &str, path: &Path) -> Result<Mesh> {
                         format!("expected a face of at least 3 vertices, found {}", face.len()),
                     ));
                 }
+                if every_corner_has_a_normal && corner_normals.len() < triangles.len() {
+                    // The first face with normals: the faces before it have none.
+                    corner_normals.resize(triangles.len(), NO_NORMALS);
+                }
                 for k in 1..face.len() - 1 {
                     triangles.push([face[0], face[k], face[k + 1]]);
+                    if every_corner_has_a_normal {
+                        corner_normals.push([face_normals[0], face_normals[k], face_normals[k + 1]]);
+                    } else if !corner_normals.is_empty() {
+                        corner_normals.push(NO_NORMALS);
+                    }
                 }
             }
             other if IGNORED.contains(&other) => {}
@@ -163,26 +206,29 @@ pub fn parse_obj(text: &str, path: &Path) -> Result<Mesh> {
             }
         }
     }
-    if let Some((i, line, column)) = max_index
-        && i >= positions.len() as u64
-    {
-        return Err(Error::Parse {
-            location: Location {
-                file: path.to_path_buf(),
-                line,
-                column,
-            },
-            message: format!(
-                "vertex index {} is out of range: the file has {} vertices",
-                i + 1,
-                positions.len()
-            ),
-        });
+    for (largest, count, what, plural) in [
+        (largest_vertex, positions.len(), "vertex", "vertices"),
+        (largest_normal, normals.len(), "normal", "normals"),
+    ] {
+        if let Some((i, line, column)) = largest
+            && i >= count as u64
+        {
+            return Err(Error::Parse {
+                location: Location {
+                    file: path.to_path_buf(),
+                    line,
+                    column,
+                },
+                message: format!("{what} index {} is out of range: the file has {count} {plural}", i + 1),
+            });
+        }
     }
     Ok(Mesh {
         path: path.to_path_buf(),
         positions,
         triangles,
+        normals,
+        corner_normals,
     })
 }
 
@@ -219,6 +265,23 @@ mod tests {
         .unwrap();
         assert_eq!(m.positions.len(), 4);
         assert_eq!(m.triangles, vec![[0, 1, 2], [0, 2, 3], [0, 1, 2]]);
+        assert_eq!(m.normals, vec![Vec3::Z]);
+        assert_eq!(m.corner_normals, vec![[0; 3]; 3]);
+    }
+
+    #[test]
+    fn faces_without_normals_among_faces_with_them_stay_flat() {
+        let m = parse("v 0 0 0\nv 1 0 0\nv 0 1 0\nvn 0 0 1\nvn 0 1 0\nf 1 2 3\nf 1//2 2//1 3//-1\nf 1/1 2/1 3/1\n")
+            .unwrap();
+        assert_eq!(m.corner_normals, vec![NO_NORMALS, [1, 0, 1], NO_NORMALS]);
+        let flat = parse("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n").unwrap();
+        assert!(flat.corner_normals.is_empty());
+        let e = parse("v 0 0 0\nv 1 0 0\nv 0 1 0\nvn 0 0 1\nf 1//1 2//1 3//4\n")
+            .unwrap_err()
+            .to_string();
+        assert_eq!(e, "t.obj:5:13: normal index 4 is out of range: the file has 1 normals");
+        let e = parse("vn 0 0\n").unwrap_err().to_string();
+        assert_eq!(e, "t.obj:1:7: expected 3 coordinates after `vn`, found 2");
     }
 
     #[test]

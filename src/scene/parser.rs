@@ -10,7 +10,7 @@
 
 use super::desc::*;
 use super::lexer::{Token, text_of, tokenize};
-use super::obj;
+use super::{obj, ply};
 use crate::error::{Error, Location, Result};
 use glam::{Mat4, Vec3};
 use std::collections::HashMap;
@@ -398,11 +398,21 @@ impl<'a> Parser<'a> {
                         return Err(self.error_at(at, "indexOfRefraction must be positive".into()));
                     }
                 }
+                Some("blur") => {
+                    let at = self.pos + 1;
+                    m.blur = self.field_float("blur")?;
+                    if !(0.0..=90.0).contains(&m.blur) {
+                        return Err(self.error_at(
+                            at,
+                            format!("blur is a cone's half-angle in degrees, from 0 to 90; found {}", m.blur),
+                        ));
+                    }
+                }
                 Some("}") => break,
                 _ => {
                     return Err(self.expected(
                         "a PhongMaterial field (diffuseColor, specularColor, exponent, reflectiveColor, \
-                         transparentColor, indexOfRefraction) or `}`",
+                         transparentColor, indexOfRefraction, blur) or `}`",
                     ));
                 }
             }
@@ -618,11 +628,17 @@ impl<'a> Parser<'a> {
                 let at = self.pos;
                 self.pos += 1;
                 self.expect("{")?;
-                self.expect("obj_file")?;
+                let ply = self.peek() == Some("ply_file");
+                if ply {
+                    self.pos += 1;
+                } else {
+                    self.expect("obj_file")?;
+                }
                 let name_at = self.pos;
-                let name = self.next("an .obj file name")?;
-                if !name.ends_with(".obj") {
-                    return Err(self.error_at(name_at, format!("expected an .obj file name, found `{name}`")));
+                let (what, ext) = if ply { ("a .ply", ".ply") } else { ("an .obj", ".obj") };
+                let name = self.next(&format!("{what} file name"))?;
+                if !name.ends_with(ext) {
+                    return Err(self.error_at(name_at, format!("expected {what} file name, found `{name}`")));
                 }
                 self.expect("}")?;
                 let material = self.material_for(at)?;
@@ -719,8 +735,20 @@ impl<'a> Parser<'a> {
         if let Some(m) = self.meshes.get(name) {
             return Ok(m.clone());
         }
+        let read = |path: &Path| {
+            if name.ends_with(".ply") {
+                ply::read_ply_file(path)
+            } else {
+                obj::read_obj_file(path)
+            }
+        };
         if let Some((_, text)) = self.embedded.iter().find(|(n, _)| *n == name) {
-            let mesh = Arc::new(obj::parse_obj(text, Path::new(name))?);
+            let mesh = if name.ends_with(".ply") {
+                ply::parse_ply(text.as_bytes(), Path::new(name))?
+            } else {
+                obj::parse_obj(text, Path::new(name))?
+            };
+            let mesh = Arc::new(mesh);
             self.meshes.insert(name.to_string(), mesh.clone());
             return Ok(mesh);
         }
@@ -734,13 +762,13 @@ impl<'a> Parser<'a> {
             return Err(self.error_at(
                 at,
                 format!(
-                    "cannot find obj file `{name}`: looked in {} (beside the scene) and {} (working directory)",
+                    "cannot find mesh file `{name}`: looked in {} (beside the scene) and {} (working directory)",
                     beside.display(),
                     cwd.display()
                 ),
             ));
         };
-        let mesh = Arc::new(obj::read_obj_file(&path)?);
+        let mesh = Arc::new(read(&path)?);
         self.meshes.insert(name.to_string(), mesh.clone());
         Ok(mesh)
     }
@@ -945,7 +973,7 @@ mod tests {
             err("Materials { numMaterials 1 Material { } } Group { numObjects 1 Sphere { center 0 0 0 radius 1 } }");
         assert!(e.contains("Sphere has no material"), "{e}");
         let e = err(&with_objects(1, "TriangleMesh { obj_file absent.obj }"));
-        assert!(e.contains("cannot find obj file `absent.obj`"), "{e}");
+        assert!(e.contains("cannot find mesh file `absent.obj`"), "{e}");
         let e = err(&with_objects(1, "TriangleMesh { obj_file mesh.txt }"));
         assert!(e.contains("expected an .obj file name"), "{e}");
         let e = err(&with_objects(1, "Transform { Translate 1 0 0 }"));
