@@ -27,7 +27,7 @@ run() { # name threads pixels spp command...
     shift 4
     local times=()
     for _ in $(seq "$repeat"); do
-        times+=("$("$@" -threads "$threads" | seconds)")
+        times+=("$("$@" -threads "$threads" 2>/dev/null | seconds)")
     done
     local t
     t=$(printf '%s\n' "${times[@]}" | median)
@@ -37,7 +37,8 @@ run() { # name threads pixels spp command...
     }'
 }
 
-echo "CPU: $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | sed 's/^ //')"
+cpu() { grep -m1 "^$1" /proc/cpuinfo | cut -d: -f2 | sed 's/^ //'; }
+echo "CPU: $(cpu 'model name'), family $(cpu 'cpu family') model $(cpu 'model'), $(nproc) cores"
 echo
 echo "| render | threads | seconds | Msamples/s | Msamples/s per core |"
 echo "|---|---|---|---|---|"
