@@ -43,6 +43,13 @@ pub enum Error {
     /// A failure inside the program (an encoder, the worker threads).
     #[error("{0}")]
     Internal(String),
+    /// Stopped by SIGINT or SIGTERM; nothing was written.
+    #[error("interrupted: stopped before writing anything")]
+    Interrupted,
+    /// `--time-limit` ran out; `partial` says whether the unfinished
+    /// image was written (`--write-partial`).
+    #[error("{}", if *partial { "the time limit ran out: wrote the unfinished image (unrendered tiles black)" } else { "the time limit ran out: stopped before writing anything (--write-partial writes the unfinished image)" })]
+    TimeLimit { partial: bool },
 }
 
 pub type Result<T> = std::result::Result<T, Error>;
@@ -69,6 +76,9 @@ impl Error {
         match self {
             Error::Parse { .. } | Error::File { .. } | Error::Usage(_) | Error::Invalid(_) => 2,
             Error::Write { .. } | Error::Internal(_) => 1,
+            Error::TimeLimit { .. } => 3,
+            // The shell's code for a process ended by SIGINT.
+            Error::Interrupted => 130,
         }
     }
 }
@@ -83,5 +93,7 @@ mod tests {
         assert_eq!(Error::file("in.txt", "missing").exit_code(), 2);
         assert_eq!(Error::write("out.png", "disk full").exit_code(), 1);
         assert_eq!(Error::Internal("x".into()).exit_code(), 1);
+        assert_eq!(Error::TimeLimit { partial: true }.exit_code(), 3);
+        assert_eq!(Error::Interrupted.exit_code(), 130);
     }
 }

@@ -36,7 +36,9 @@ pub mod huge_pages;
 pub mod image;
 pub mod render;
 pub mod scene;
+pub mod selfcheck;
 pub mod stats;
+pub mod stop;
 pub mod world;
 
 pub use error::{Error, Result};

@@ -17,6 +17,7 @@ fn main() {
     unsafe {
         libc::signal(libc::SIGPIPE, libc::SIG_DFL);
     }
+    gridtrace::stop::install_signal_handlers();
     let args: Vec<String> = std::env::args().skip(1).collect();
     std::process::exit(gridtrace::cli::run(&args));
 }

@@ -146,6 +146,16 @@ pub const FLAGS: &[FlagSpec] = &[
         "seed of every random number (default 0); the same seed, the same image",
     ),
     flag(
+        "time_limit",
+        "<seconds>",
+        "stop the render after this long (exit code 3); nothing is written unless -write_partial",
+    ),
+    flag(
+        "write_partial",
+        "",
+        "with -time_limit: write the unfinished image, its unrendered tiles black",
+    ),
+    flag(
         "threads",
         "<n>",
         "worker threads (default: all cores); the image does not depend on it",
@@ -214,6 +224,10 @@ pub struct RenderArgs {
     /// `-box_filter` and its kin.
     pub filter: Option<Filter>,
     pub seed: u64,
+    /// `-time_limit`, in seconds.
+    pub time_limit: Option<f32>,
+    /// `-write_partial`.
+    pub write_partial: bool,
     /// `-light_samples`: shadow samples per area light and shading point.
     pub light_samples: u32,
     /// `-render_samples file zoom`.
@@ -247,6 +261,8 @@ impl Default for RenderArgs {
             sampler: Sampler::Center,
             filter: None,
             seed: 0,
+            time_limit: None,
+            write_partial: false,
             light_samples: 1,
             render_samples: None,
             render_filter: None,
@@ -368,6 +384,16 @@ pub fn parse_render_args(words: &[String]) -> Result<RenderArgs> {
                 }
             }
             "seed" => a.seed = w.uint("a seed", 0, u32::MAX)? as u64,
+            "time_limit" => {
+                let t = w.float("a time in seconds")?;
+                if !(t > 0.0 && t <= 1e7) {
+                    return Err(Error::Usage(format!(
+                        "-time_limit: a time in seconds must be above 0 and at most 10000000, found {t}"
+                    )));
+                }
+                a.time_limit = Some(t);
+            }
+            "write_partial" => a.write_partial = true,
             "light_samples" => a.light_samples = w.uint("a sample count", 1, MAX_SAMPLES)?,
             "stats" => {}
             "threads" | "j" => a.threads = Some(w.uint("a thread count", 1, 1024)? as usize),

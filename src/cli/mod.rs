@@ -110,7 +110,8 @@ fn help() -> String {
 
 const EXIT_CODES: &str = "
 exit codes: 0 success; 2 the user's error (a bad scene, flag or input file), nothing written;
-            1 any other failure (an output that could not be written, an internal error)
+            1 any other failure (an output that could not be written, an internal error);
+            3 -time_limit ran out; 130 stopped by SIGINT or SIGTERM, nothing written
 ";
 
 /// Runs the program with the arguments after the program name; returns the

@@ -202,6 +202,9 @@ pub fn run_render(job: &RenderJob) -> Result<()> {
 
     let (width, height) = a.size;
     let start = Instant::now();
+    if let Some(seconds) = a.time_limit {
+        crate::stop::set_deadline(start + std::time::Duration::from_secs_f32(seconds));
+    }
     let built = build_accel(a, &scene)?;
     let tracer = Tracer::new(&scene, built.accel(), job.shading());
     let mode = if a.quiet {
@@ -240,6 +243,14 @@ pub fn run_render(job: &RenderJob) -> Result<()> {
         }
     };
     let elapsed = start.elapsed();
+    let stopped = crate::stop::requested();
+    match stopped {
+        Some(crate::stop::Reason::Signal) => return Err(Error::Interrupted),
+        Some(crate::stop::Reason::TimeLimit) if !a.write_partial => {
+            return Err(Error::TimeLimit { partial: false });
+        }
+        _ => {}
+    }
 
     if let Some((out, zoom)) = &a.render_samples {
         let per_pixel = subs.len() / (width as usize * height as usize).max(1);
@@ -261,6 +272,9 @@ pub fn run_render(job: &RenderJob) -> Result<()> {
     }
     if let Some(out) = &a.normals {
         write_image(out, width, height, &frame.normal_image())?;
+    }
+    if stopped.is_some() {
+        return Err(Error::TimeLimit { partial: true });
     }
     if !a.quiet {
         let summary = RenderSummary {

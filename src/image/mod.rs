@@ -146,13 +146,23 @@ pub fn write_atomically(path: &Path, bytes: &[u8]) -> Result<()> {
         let mut f = BufWriter::new(std::fs::File::create(&tmp)?);
         f.write_all(bytes)?;
         f.into_inner().map_err(|e| e.into_error())?.sync_all()?;
+        if crate::stop::requested() == Some(crate::stop::Reason::Signal) {
+            // Interrupted while writing: keep the old file, drop the new.
+            return Err(std::io::Error::other(INTERRUPTED));
+        }
         std::fs::rename(&tmp, path)
     })();
     result.map_err(|e| {
         let _ = std::fs::remove_file(&tmp);
-        Error::write(path, e)
+        if e.to_string() == INTERRUPTED {
+            Error::Interrupted
+        } else {
+            Error::write(path, e)
+        }
     })
 }
+
+const INTERRUPTED: &str = "interrupted";
 
 /// Reads an image as RGB bytes, rows from the top: uncompressed 24-bit TGA
 /// as gridtrace writes it, or PNG.

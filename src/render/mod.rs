@@ -185,7 +185,7 @@ fn render_tiles<T, F>(
     run: F,
 ) -> (Vec<T>, RayStats)
 where
-    T: Clone + Send,
+    T: Clone + Send + Sync,
     F: Fn(u32, u32, u32, &mut RayStats, &mut Vec<T>) + Sync,
 {
     let tiles_x = width.div_ceil(TILE);
@@ -197,9 +197,15 @@ where
             let (x0, y0) = (tx * TILE, ty * TILE);
             let (x1, y1) = ((x0 + TILE).min(width), (y0 + TILE).min(height));
             let mut stats = RayStats::default();
-            let mut out = Vec::with_capacity(((x1 - x0) * (y1 - y0)) as usize * per_pixel);
-            for row in y0..y1 {
-                run(x0, x1, height - 1 - row, &mut stats, &mut out);
+            let items = ((x1 - x0) * (y1 - y0)) as usize * per_pixel;
+            let mut out = Vec::with_capacity(items);
+            if crate::stop::requested().is_some() {
+                // Stopping: the tiles left stay blank.
+                out.resize(items, blank.clone());
+            } else {
+                for row in y0..y1 {
+                    run(x0, x1, height - 1 - row, &mut stats, &mut out);
+                }
             }
             progress.advance();
             (out, stats)
