@@ -72,3 +72,47 @@ fn time_limit_stops_and_writes_only_when_asked() {
     assert_eq!((size.0, size.1), (512, 384));
     assert!(leftovers(&dir).is_empty());
 }
+
+/// Where the image goes: `-` is PNG on standard output (the statistics
+/// then go to stderr); a read-only folder and a folder given as the
+/// output are refused before rendering, exit 2, with the path named.
+#[test]
+fn outputs_to_stdout_and_unwritable_places() {
+    let dir = scratch_dir("outputs");
+    let out = gridtrace(&["demo", "-size", "32", "24", "-output", "-"], &dir);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(out.stdout.starts_with(b"\x89PNG\r\n\x1a\n"), "not a PNG on stdout");
+    assert!(String::from_utf8_lossy(&out.stderr).contains("RAY TRACING STATISTICS"));
+    let decoded = image_size(&out.stdout);
+    assert_eq!(decoded, (32, 24));
+
+    std::fs::create_dir(dir.join("folder")).unwrap();
+    let out = gridtrace(&["demo", "-output", "folder"], &dir);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(
+        String::from_utf8_lossy(&out.stderr).contains("folder"),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+
+    let locked = dir.join("locked");
+    std::fs::create_dir(&locked).unwrap();
+    let mut perms = std::fs::metadata(&locked).unwrap().permissions();
+    std::os::unix::fs::PermissionsExt::set_mode(&mut perms, 0o555);
+    std::fs::set_permissions(&locked, perms).unwrap();
+    // Root writes anywhere; the refusal is only checkable for other users.
+    let writable = std::fs::File::create(locked.join("probe")).is_ok();
+    let out = gridtrace(&["demo", "-size", "8", "8", "-output", "locked/o.png"], &dir);
+    if writable {
+        assert!(out.status.success());
+    } else {
+        assert_eq!(out.status.code(), Some(2), "{}", String::from_utf8_lossy(&out.stderr));
+        assert!(String::from_utf8_lossy(&out.stderr).contains("cannot write in folder"));
+    }
+}
+
+fn image_size(png: &[u8]) -> (u32, u32) {
+    // The IHDR chunk follows the 8-byte signature and the chunk header.
+    let be = |b: &[u8]| u32::from_be_bytes([b[0], b[1], b[2], b[3]]);
+    (be(&png[16..20]), be(&png[20..24]))
+}

@@ -285,7 +285,12 @@ pub fn run_render(job: &RenderJob) -> Result<()> {
             elapsed,
             stats,
         };
-        print!("{}", format_block(&summary));
+        // With the image on standard output the statistics go to stderr.
+        if job.outputs().iter().any(|p| crate::image::is_stdout(p)) {
+            eprint!("{}", format_block(&summary));
+        } else {
+            print!("{}", format_block(&summary));
+        }
     }
     Ok(())
 }

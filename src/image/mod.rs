@@ -24,6 +24,9 @@ pub enum ImageFormat {
 
 impl ImageFormat {
     pub fn from_path(path: &Path) -> Result<Self> {
+        if is_stdout(path) {
+            return Ok(ImageFormat::Png);
+        }
         let ext = path
             .extension()
             .and_then(|e| e.to_str())
@@ -35,7 +38,7 @@ impl ImageFormat {
             "ppm" => Ok(ImageFormat::Ppm),
             "exr" => Ok(ImageFormat::Exr),
             _ => Err(Error::Usage(format!(
-                "{}: unknown image format `.{ext}`: use .tga, .png, .ppm or .exr",
+                "{}: unknown image format `.{ext}`: use .tga, .png, .ppm or .exr (or `-` for PNG on standard output)",
                 path.display()
             ))),
         }
@@ -52,6 +55,9 @@ pub fn check_output_path(path: &Path) -> Result<()> {
 /// Checks, before any work, that a file can be made at `path`: its folder
 /// exists and `path` is not itself a folder.
 pub fn check_output_dir(path: &Path) -> Result<()> {
+    if is_stdout(path) {
+        return Ok(());
+    }
     let dir = parent_dir(path);
     if !dir.is_dir() {
         return Err(Error::Usage(format!(
@@ -63,7 +69,25 @@ pub fn check_output_dir(path: &Path) -> Result<()> {
     if path.is_dir() {
         return Err(Error::Usage(format!("{}: is a folder, not a file", path.display())));
     }
-    Ok(())
+    // The temporary file goes beside the output: find out now, before any
+    // work, whether the folder takes one.
+    let probe = dir.join(format!(".gridtrace-probe.{}.tmp", std::process::id()));
+    match std::fs::File::create(&probe) {
+        Ok(_) => {
+            let _ = std::fs::remove_file(&probe);
+            Ok(())
+        }
+        Err(e) => Err(Error::Usage(format!(
+            "{}: cannot write in folder {}: {e}",
+            path.display(),
+            dir.display()
+        ))),
+    }
+}
+
+/// `-` names standard output (PNG), for piping into another program.
+pub fn is_stdout(path: &Path) -> bool {
+    path.as_os_str() == "-"
 }
 
 fn parent_dir(path: &Path) -> PathBuf {
@@ -137,6 +161,13 @@ pub fn write_image(path: &Path, width: u32, height: u32, pixels: &[Vec3]) -> Res
 }
 
 pub fn write_atomically(path: &Path, bytes: &[u8]) -> Result<()> {
+    if is_stdout(path) {
+        let mut out = std::io::stdout().lock();
+        return out
+            .write_all(bytes)
+            .and_then(|_| out.flush())
+            .map_err(|e| Error::write("standard output", e));
+    }
     let name = path
         .file_name()
         .map(|n| n.to_string_lossy().into_owned())
