@@ -229,13 +229,7 @@ pub fn run_converge(words: &[String]) -> Result<()> {
         }
     }
     write_atomically(&a.csv, to_csv(&rows).as_bytes())?;
-    let title = job
-        .args
-        .input
-        .as_ref()
-        .and_then(|p| p.file_name())
-        .map(|p| p.to_string_lossy().into_owned())
-        .unwrap_or_default();
+    let title = job.scene_name();
     let (w, h) = size;
     let title = format!(
         "{title}, {w}x{h}: error against {} Sobol' samples per pixel",

@@ -82,6 +82,16 @@ impl RenderJob {
         Scene::from_desc(desc)
     }
 
+    /// The scene file's name, for titles ("" for the demo).
+    pub fn scene_name(&self) -> String {
+        self.args
+            .input
+            .as_ref()
+            .and_then(|p| p.file_name())
+            .map(|p| p.to_string_lossy().into_owned())
+            .unwrap_or_default()
+    }
+
     /// The sampling the flags ask for.
     pub fn sampling(&self) -> Sampling {
         Sampling {
@@ -130,11 +140,16 @@ pub fn run_demo(words: &[String]) -> Result<()> {
     if args.grid.is_none() && args.accel.is_none() {
         args.accel = Some(AccelKind::Auto);
     }
-    let job = RenderJob {
+    render_and_say_where(&RenderJob {
         source: SceneSource::Demo,
         args,
-    };
-    run_render(&job)?;
+    })
+}
+
+/// [`run_render`], then "wrote FILE" on stderr unless `-quiet`: for the
+/// subcommands that choose the output name themselves.
+pub fn render_and_say_where(job: &RenderJob) -> Result<()> {
+    run_render(job)?;
     if !job.args.quiet
         && let Some(out) = &job.args.output
     {

@@ -172,13 +172,7 @@ pub fn run_sweep(words: &[String]) -> Result<()> {
         }
     }
     write_atomically(&a.csv, to_csv(&rows).as_bytes())?;
-    let title = job
-        .args
-        .input
-        .as_ref()
-        .and_then(|p| p.file_name())
-        .map(|p| p.to_string_lossy().into_owned())
-        .unwrap_or_default();
+    let title = job.scene_name();
     write_atomically(&a.svg, to_svg(&rows, &title)?.as_bytes())?;
     if let Some(best) = fastest(&rows) {
         println!(

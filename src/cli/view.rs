@@ -8,7 +8,7 @@
 
 use super::args::{RenderArgs, parse_render_args};
 use super::flags::FlagReader;
-use super::render_cmd::{RenderJob, SceneSource, run_render};
+use super::render_cmd::{RenderJob, SceneSource, render_and_say_where};
 use crate::accel::AccelKind;
 use crate::error::{Error, Result};
 use crate::geometry::Aabb;
@@ -173,20 +173,13 @@ pub fn run_view(words: &[String]) -> Result<()> {
             return Ok(());
         }
     }
-    let job = RenderJob {
+    render_and_say_where(&RenderJob {
         source: SceneSource::Text {
             text,
             path: dir.join("view.txt"),
         },
         args,
-    };
-    run_render(&job)?;
-    if !job.args.quiet
-        && let Some(out) = &job.args.output
-    {
-        eprintln!("wrote {}", out.display());
-    }
-    Ok(())
+    })
 }
 
 #[cfg(test)]

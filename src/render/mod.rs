@@ -98,6 +98,16 @@ impl Sample {
         t: None,
         normal: Vec3::ZERO,
     };
+
+    /// An eye ray's sample from what the tracer returns: its colour and,
+    /// for a hit, its distance and normal.
+    pub fn traced((color, hit): (Vec3, Option<(f32, Vec3)>)) -> Sample {
+        Sample {
+            color,
+            t: hit.map(|h| h.0),
+            normal: hit.map(|h| h.1).unwrap_or(Vec3::ZERO),
+        }
+    }
 }
 
 /// How each pixel is sampled and its samples turned back into a pixel.
@@ -236,11 +246,7 @@ pub fn render(scene: &Scene, tracer: &Tracer, width: u32, height: u32, progress:
         let (x, y) = pixel_to_plane(i, j, width, height);
         scene.camera.ray(x, y)
     };
-    let sample = |(color, hit): (Vec3, Option<(f32, Vec3)>)| Sample {
-        color,
-        t: hit.map(|h| h.0),
-        normal: hit.map(|h| h.1).unwrap_or(Vec3::ZERO),
-    };
+    let sample = Sample::traced;
     // Eye rays two pixels at a time when they leave the same point in
     // nearly the same direction, so a structure can walk them side by side;
     // an orthographic camera's go one by one (a pair call for rays a
@@ -335,13 +341,9 @@ fn sample_frame(
             scene.camera.ray(x, y)
         }
     };
-    let sub = |offset, (color, hit): (Vec3, Option<(f32, Vec3)>)| SubSample {
+    let sub = |offset, traced| SubSample {
         offset,
-        sample: Sample {
-            color,
-            t: hit.map(|h| h.0),
-            normal: hit.map(|h| h.1).unwrap_or(Vec3::ZERO),
-        },
+        sample: Sample::traced(traced),
     };
     let blank = SubSample {
         offset: (0.5, 0.5),

@@ -65,6 +65,19 @@ pub fn reflect(d: Vec3, normal: Vec3) -> Vec3 {
     (d - 2.0 * d.dot(normal) * normal).normalize()
 }
 
+/// The mirror direction about the shading normal, or about the geometric
+/// one where the first would send the ray through the surface it leaves
+/// (and for flat surfaces, where the two are the same).
+fn reflect_about(d: Vec3, shading: Vec3, geometric: Vec3) -> Vec3 {
+    if shading != geometric {
+        let r = reflect(d, shading);
+        if r.dot(geometric) * d.dot(geometric) < 0.0 {
+            return r;
+        }
+    }
+    reflect(d, geometric)
+}
+
 /// Refracted direction and the index of the medium it enters, or `None` on
 /// total internal reflection. `normal` is the geometric normal: the side test
 /// does not depend on `-shade_back`.
@@ -246,12 +259,7 @@ impl Tracer<'_> {
         if depth < self.options.bounces {
             if surface.reflective != Vec3::ZERO {
                 let w = weight * surface.reflective.length();
-                // About the shading normal, unless that would send the ray
-                // through the surface it leaves.
-                let mirror = match reflect(d, shading) {
-                    r if r.dot(geometric) * d.dot(geometric) < 0.0 => r,
-                    _ => reflect(d, geometric),
-                };
+                let mirror = reflect_about(d, shading, geometric);
                 // A glossy ray that would leave through the surface is
                 // dropped: it adds nothing, as a lobe cut by the horizon.
                 let r = self.glossy(mirror, geometric, surface.blur, rng);
