@@ -8,7 +8,12 @@
 use crate::accel::{self, AccelKind, BuildOptions};
 use crate::geometry::Ray;
 use crate::render::{Progress, ProgressMode, Scene, ShadingOptions, Tracer, pixel_to_plane, render};
-use crate::scene::{lexer::text_of, obj::parse_obj, parse_scene_with_meshes, ply::parse_ply};
+use crate::scene::{
+    lexer::text_of,
+    obj::{parse_obj, parse_obj_in_pieces},
+    parse_scene_with_meshes,
+    ply::parse_ply,
+};
 use crate::stats::RayStats;
 use std::path::Path;
 
@@ -26,8 +31,9 @@ pub fn scene(data: &[u8]) {
     }
 }
 
-/// The OBJ and PLY readers: any bytes give a mesh or an error, and every
-/// index of a mesh they return is in range.
+/// The OBJ and PLY readers: any bytes give a mesh or an error, every
+/// index of a mesh they return is in range, and an OBJ file split into
+/// pieces reads as it does whole.
 pub fn mesh(data: &[u8]) {
     let check = |m: &crate::scene::Mesh| {
         let n = m.positions.len() as u32;
@@ -45,10 +51,18 @@ pub fn mesh(data: &[u8]) {
     if let Ok(m) = parse_ply(data, Path::new("fuzz.ply")) {
         check(&m);
     }
-    if let Ok(text) = text_of(data, Path::new("fuzz.obj"))
-        && let Ok(m) = parse_obj(text, Path::new("fuzz.obj"))
-    {
-        check(&m);
+    if let Ok(text) = text_of(data, Path::new("fuzz.obj")) {
+        let whole = parse_obj(text, Path::new("fuzz.obj"));
+        if let Ok(m) = &whole {
+            check(m);
+        }
+        // Read in pieces the file gives the same mesh, or the same error.
+        let split = parse_obj_in_pieces(text, Path::new("fuzz.obj"), 3);
+        assert_eq!(
+            whole.map_err(|e| e.to_string()),
+            split.map_err(|e| e.to_string()),
+            "the file read in pieces"
+        );
     }
 }
 

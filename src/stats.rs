@@ -108,6 +108,156 @@ pub fn format_block(s: &RenderSummary) -> String {
     out
 }
 
+/// A JSON value, enough for the statistics record: written by hand, as
+/// the record is one flat-ish object of numbers and strings.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Json {
+    Null,
+    Int(u64),
+    Number(f64),
+    Text(String),
+    List(Vec<Json>),
+    Object(Vec<(&'static str, Json)>),
+}
+
+impl std::fmt::Display for Json {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Json::Null => f.write_str("null"),
+            Json::Int(v) => write!(f, "{v}"),
+            // JSON has no NaN or infinity.
+            Json::Number(v) if !v.is_finite() => f.write_str("null"),
+            Json::Number(v) => write!(f, "{v}"),
+            Json::Text(t) => {
+                f.write_str("\"")?;
+                for c in t.chars() {
+                    match c {
+                        '"' => f.write_str("\\\"")?,
+                        '\\' => f.write_str("\\\\")?,
+                        c if (c as u32) < 0x20 => write!(f, "\\u{:04x}", c as u32)?,
+                        c => write!(f, "{c}")?,
+                    }
+                }
+                f.write_str("\"")
+            }
+            Json::List(items) => {
+                f.write_str("[")?;
+                for (k, item) in items.iter().enumerate() {
+                    if k > 0 {
+                        f.write_str(", ")?;
+                    }
+                    write!(f, "{item}")?;
+                }
+                f.write_str("]")
+            }
+            Json::Object(fields) => {
+                f.write_str("{")?;
+                for (k, (name, value)) in fields.iter().enumerate() {
+                    if k > 0 {
+                        f.write_str(", ")?;
+                    }
+                    write!(f, "{}: {value}", Json::Text(name.to_string()))?;
+                }
+                f.write_str("}")
+            }
+        }
+    }
+}
+
+/// The seconds each phase of a render took, from the start of the command.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Phases {
+    /// Reading the scene file and its meshes.
+    pub parse: Duration,
+    /// Flattening the scene's groups and transforms into world primitives.
+    pub flatten: Duration,
+    /// Building the acceleration structure.
+    pub build: Duration,
+    pub render: Duration,
+    /// Writing the images.
+    pub write: Duration,
+}
+
+/// What a structure reports of itself in the record.
+#[derive(Clone, Debug, Default)]
+pub struct StructureFigures {
+    pub name: &'static str,
+    pub kernel: Option<String>,
+    pub grid_cells: [u32; 3],
+    /// Primitive references stored in grid cells.
+    pub grid_references: usize,
+    pub child_grids: usize,
+    pub bvh_nodes: usize,
+    pub bytes: usize,
+}
+
+/// The machine-readable statistics: every counter of the block, the
+/// phases' times and the structure's figures (documented field by field
+/// in docs/stats.schema.json).
+pub fn stats_record(
+    command_line: &[String],
+    summary: &RenderSummary,
+    samples_per_pixel: u32,
+    phases: &Phases,
+    structure: &StructureFigures,
+) -> Json {
+    let st = &summary.stats;
+    let seconds = |d: Duration| Json::Number(d.as_secs_f64());
+    let bounds = match summary.scene_bounds {
+        Some(b) => Json::List(
+            [b.min, b.max]
+                .iter()
+                .map(|p| Json::List(p.to_array().iter().map(|&c| Json::Number(c as f64)).collect()))
+                .collect(),
+        ),
+        None => Json::Null,
+    };
+    let cells = Json::List(structure.grid_cells.iter().map(|&c| Json::Int(c as u64)).collect());
+    Json::Object(vec![
+        ("format", Json::Text("gridtrace-stats-1".into())),
+        (
+            "command_line",
+            Json::List(command_line.iter().map(|w| Json::Text(w.clone())).collect()),
+        ),
+        ("width", Json::Int(summary.width as u64)),
+        ("height", Json::Int(summary.height as u64)),
+        ("samples_per_pixel", Json::Int(samples_per_pixel as u64)),
+        ("scene_bounds", bounds),
+        (
+            "counters",
+            Json::Object(vec![
+                ("non_shadow_rays", Json::Int(st.non_shadow_rays)),
+                ("shadow_rays", Json::Int(st.shadow_rays)),
+                ("intersections", Json::Int(st.intersections)),
+                ("cells_traversed", Json::Int(st.cells_traversed)),
+            ]),
+        ),
+        (
+            "seconds",
+            Json::Object(vec![
+                ("parse", seconds(phases.parse)),
+                ("flatten", seconds(phases.flatten)),
+                ("build", seconds(phases.build)),
+                ("render", seconds(phases.render)),
+                ("write", seconds(phases.write)),
+                ("first_pixel", seconds(phases.parse + phases.flatten + phases.build)),
+            ]),
+        ),
+        (
+            "structure",
+            Json::Object(vec![
+                ("name", Json::Text(structure.name.into())),
+                ("kernel", structure.kernel.clone().map_or(Json::Null, Json::Text)),
+                ("grid_cells", cells),
+                ("grid_references", Json::Int(structure.grid_references as u64)),
+                ("child_grids", Json::Int(structure.child_grids as u64)),
+                ("bvh_nodes", Json::Int(structure.bvh_nodes as u64)),
+                ("bytes", Json::Int(structure.bytes as u64)),
+            ]),
+        ),
+    ])
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -137,3 +137,72 @@ fn view_frames_every_mesh() {
         "the printed scene renders differently"
     );
 }
+
+/// `gridtrace convert` writes a PLY (binary little-endian unless asked)
+/// that reads back to the OBJ's mesh; the dragon split into pieces reads
+/// as it does whole; and `-stats_json` records the statistics block's
+/// counters with each phase's time.
+#[test]
+fn convert_writes_a_ply_twin_and_stats_json_records_the_render() {
+    let dir = scratch_dir("convert");
+    let meshes = shared_dir().join("scenes/meshes");
+    let obj_path = meshes.join("dragon.obj");
+    let obj = read_obj_file(&obj_path).unwrap();
+    let text = std::fs::read_to_string(&obj_path).unwrap();
+    for pieces in [2, 5, 16] {
+        let split = gridtrace::scene::obj::parse_obj_in_pieces(&text, &obj_path, pieces).unwrap();
+        assert_eq!(split.positions, obj.positions, "{pieces} pieces");
+        assert_eq!(split.triangles, obj.triangles, "{pieces} pieces");
+    }
+    for (flag, format) in [
+        (None, "binary_little_endian"),
+        (Some("--big-endian"), "binary_big_endian"),
+        (Some("--ascii"), "ascii"),
+    ] {
+        let out = dir.join("dragon.ply");
+        let mut args = vec!["convert", obj_path.to_str().unwrap(), out.to_str().unwrap()];
+        args.extend(flag);
+        let o = gridtrace(&args, &dir);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let bytes = std::fs::read(&out).unwrap();
+        assert!(bytes.starts_with(format!("ply\nformat {format} 1.0").as_bytes()));
+        let ply = parse_ply(&bytes, &out).unwrap();
+        assert_eq!((ply.positions, ply.triangles), (obj.positions.clone(), obj.triangles.clone()));
+    }
+    let o = gridtrace(&["convert", obj_path.to_str().unwrap(), "out.obj"], &dir);
+    assert_eq!(o.status.code(), Some(2));
+
+    let scene = dir.join("scene.txt");
+    std::fs::write(
+        &scene,
+        "PerspectiveCamera { center 0 0.1 0.4 direction 0 0 -1 up 0 1 0 angle 40 }\n\
+         Lights { numLights 1 DirectionalLight { direction 0 -1 -1 color 1 1 1 } }\n\
+         Background { color 0 0 0 ambientLight 0.1 0.1 0.1 }\n\
+         Materials { numMaterials 1 PhongMaterial { diffuseColor 0.8 0.8 0.8 } }\n\
+         Group { numObjects 1 MaterialIndex 0 TriangleMesh { ply_file dragon.ply } }\n",
+    )
+    .unwrap();
+    let o = gridtrace(
+        &["-input", "scene.txt", "-size", "40", "30", "-accel", "bvh", "-stats_json", "s.json"],
+        &dir,
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let block = String::from_utf8_lossy(&o.stdout).to_string();
+    let record = std::fs::read_to_string(dir.join("s.json")).unwrap();
+    let number = |label: &str| {
+        let line = block.lines().find(|l| l.trim_start().starts_with(label)).unwrap();
+        line.split_whitespace().last().unwrap().to_string()
+    };
+    for (label, key) in [
+        ("num non-shadow rays", "non_shadow_rays"),
+        ("num shadow rays", "shadow_rays"),
+        ("total intersections", "intersections"),
+    ] {
+        let field = format!("\"{key}\": {}", number(label));
+        assert!(record.contains(&field), "{field} not in {record}");
+    }
+    for key in ["parse", "flatten", "build", "render", "write", "first_pixel"] {
+        assert!(record.contains(&format!("\"{key}\": ")), "{key} not in {record}");
+    }
+    assert!(record.contains("\"name\": \"bvh\"") && record.contains("\"command_line\": [\"-input\", \"scene.txt\""));
+}

@@ -156,6 +156,11 @@ pub const FLAGS: &[FlagSpec] = &[
         "with -time_limit: write the unfinished image, its unrendered tiles black",
     ),
     flag(
+        "stats_json",
+        "<file>",
+        "the statistics, each phase's time and the structure's size as JSON (docs/stats.schema.json)",
+    ),
+    flag(
         "threads",
         "<n>",
         "worker threads (default: all cores); the image does not depend on it",
@@ -228,6 +233,10 @@ pub struct RenderArgs {
     pub time_limit: Option<f32>,
     /// `-write_partial`.
     pub write_partial: bool,
+    /// `-stats_json`.
+    pub stats_json: Option<PathBuf>,
+    /// The words the flags were read from, for the record in `-stats_json`.
+    pub words: Vec<String>,
     /// `-light_samples`: shadow samples per area light and shading point.
     pub light_samples: u32,
     /// `-render_samples file zoom`.
@@ -263,6 +272,8 @@ impl Default for RenderArgs {
             seed: 0,
             time_limit: None,
             write_partial: false,
+            stats_json: None,
+            words: Vec::new(),
             light_samples: 1,
             render_samples: None,
             render_filter: None,
@@ -283,7 +294,10 @@ pub const MAX_SAMPLES: u32 = 65536;
 pub const MAX_FILTER: f32 = 64.0;
 
 pub fn parse_render_args(words: &[String]) -> Result<RenderArgs> {
-    let mut a = RenderArgs::default();
+    let mut a = RenderArgs {
+        words: words.to_vec(),
+        ..RenderArgs::default()
+    };
     let mut w = FlagReader::new(words);
     while let Some((word, name)) = w.next_word() {
         let Some(name) = name else {
@@ -394,6 +408,7 @@ pub fn parse_render_args(words: &[String]) -> Result<RenderArgs> {
                 a.time_limit = Some(t);
             }
             "write_partial" => a.write_partial = true,
+            "stats_json" => a.stats_json = Some(w.path("a JSON file")?),
             "light_samples" => a.light_samples = w.uint("a sample count", 1, MAX_SAMPLES)?,
             "stats" => {}
             "threads" | "j" => a.threads = Some(w.uint("a thread count", 1, 1024)? as usize),

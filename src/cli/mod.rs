@@ -7,6 +7,7 @@ pub mod args;
 pub mod bench;
 pub mod contact_sheet;
 pub mod converge;
+pub mod convert;
 pub mod flags;
 pub mod grid_tools;
 pub mod plot;
@@ -52,6 +53,10 @@ pub const SUBCOMMANDS: &[SubcommandSpec] = &[
         "view MESH.obj|MESH.ply [--print-scene] [render flags]",
         "frames the mesh (seen from the front, right and above, filling 80% of the image) on a floor under two \
          lights and renders it to view.png unless -output says otherwise; --print-scene writes the scene it built",
+    ),
+    sub(
+        "convert MESH.obj|MESH.ply OUT.ply [--ascii|--big-endian]",
+        "writes the mesh as PLY, binary little-endian unless asked otherwise: the format that loads fastest",
     ),
     sub(
         "voxels -input F -grid NX NY NZ",
@@ -141,6 +146,7 @@ pub fn run(argv: &[String]) -> i32 {
         Some("sweep") => sweep::run_sweep(&words[1..]),
         Some("converge") => converge::run_converge(&words[1..]),
         Some("view") => view::run_view(&words[1..]),
+        Some("convert") => convert::run_convert(&words[1..]),
         Some("bench") => bench::run_bench(&words[1..]),
         Some(_) => args::parse_render_args(words).and_then(|a| run_render(&RenderJob::from_args(a)?)),
     };

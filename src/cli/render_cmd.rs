@@ -13,7 +13,7 @@ use crate::render::{
     render_sampled_keeping,
 };
 use crate::scene::{parse_scene, parse_scene_file, parse_scene_with_meshes};
-use crate::stats::{RenderSummary, format_block};
+use crate::stats::{Phases, RenderSummary, StructureFigures, format_block, stats_record};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -65,6 +65,11 @@ impl RenderJob {
     }
 
     pub fn load_scene(&self) -> Result<Scene> {
+        Scene::from_desc(self.parse_scene()?)
+    }
+
+    /// The scene as written, before flattening.
+    pub fn parse_scene(&self) -> Result<crate::scene::SceneDesc> {
         let mut desc = match &self.source {
             SceneSource::File(path) => {
                 if !path.to_string_lossy().ends_with(".txt") {
@@ -79,7 +84,7 @@ impl RenderJob {
             SceneSource::Text { text, path } => parse_scene(text, path)?,
         };
         desc.mesh_normals = self.args.mesh_normals;
-        Scene::from_desc(desc)
+        Ok(desc)
     }
 
     /// The scene file's name, for titles ("" for the demo).
@@ -198,7 +203,20 @@ pub fn run_render(job: &RenderJob) -> Result<()> {
             "-visualize_grid needs a grid: add -grid nx ny nz (or -grid auto)".into(),
         ));
     }
-    let scene = job.load_scene()?;
+    if let Some(path) = &a.stats_json {
+        crate::image::check_output_dir(path)?;
+    }
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(a.threads.unwrap_or(0))
+        .build()
+        .map_err(|e| Error::Internal(format!("cannot start worker threads: {e}")))?;
+    let begin = Instant::now();
+    let mut phases = Phases::default();
+    // Large meshes are read on the worker threads too.
+    let desc = pool.install(|| job.parse_scene())?;
+    phases.parse = begin.elapsed();
+    let scene = Scene::from_desc(desc)?;
+    phases.flatten = begin.elapsed() - phases.parse;
     if !a.quiet {
         for w in &scene.warnings {
             eprintln!("note: {w}");
@@ -210,10 +228,6 @@ pub fn run_render(job: &RenderJob) -> Result<()> {
             );
         }
     }
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(a.threads.unwrap_or(0))
-        .build()
-        .map_err(|e| Error::Internal(format!("cannot start worker threads: {e}")))?;
 
     let (width, height) = a.size;
     let start = Instant::now();
@@ -221,6 +235,7 @@ pub fn run_render(job: &RenderJob) -> Result<()> {
         crate::stop::set_deadline(start + std::time::Duration::from_secs_f32(seconds));
     }
     let built = build_accel(a, &scene)?;
+    phases.build = start.elapsed();
     let tracer = Tracer::new(&scene, built.accel(), job.shading());
     let mode = if a.quiet {
         ProgressMode::Quiet
@@ -258,6 +273,7 @@ pub fn run_render(job: &RenderJob) -> Result<()> {
         }
     };
     let elapsed = start.elapsed();
+    phases.render = elapsed - phases.build;
     let stopped = crate::stop::requested();
     match stopped {
         Some(crate::stop::Reason::Signal) => return Err(Error::Interrupted),
@@ -288,18 +304,23 @@ pub fn run_render(job: &RenderJob) -> Result<()> {
     if let Some(out) = &a.normals {
         write_image(out, width, height, &frame.normal_image())?;
     }
+    phases.write = start.elapsed() - elapsed;
+    let summary = RenderSummary {
+        width,
+        height,
+        scene_bounds: scene.bounds(),
+        grid_cells: built.accel().grid_cells(),
+        elapsed,
+        stats,
+    };
+    if let Some(path) = &a.stats_json {
+        let record = stats_record(&a.words, &summary, sampling.sampler.count(), &phases, &figures(&built));
+        crate::image::write_atomically(path, format!("{record}\n").as_bytes())?;
+    }
     if stopped.is_some() {
         return Err(Error::TimeLimit { partial: true });
     }
     if !a.quiet {
-        let summary = RenderSummary {
-            width,
-            height,
-            scene_bounds: scene.bounds(),
-            grid_cells: built.accel().grid_cells(),
-            elapsed,
-            stats,
-        };
         // With the image on standard output the statistics go to stderr.
         if job.outputs().iter().any(|p| crate::image::is_stdout(p)) {
             eprint!("{}", format_block(&summary));
@@ -308,4 +329,18 @@ pub fn run_render(job: &RenderJob) -> Result<()> {
         }
     }
     Ok(())
+}
+
+/// The structure's figures for the statistics record.
+fn figures(built: &Structure) -> StructureFigures {
+    let grid = built.grid();
+    StructureFigures {
+        name: built.name(),
+        kernel: built.kernel().map(|k| k.name().to_string()),
+        grid_cells: built.accel().grid_cells(),
+        grid_references: grid.map_or(0, |g| g.reference_count()),
+        child_grids: grid.map_or(0, |g| g.child_count()),
+        bvh_nodes: built.bvh().map_or(0, |b| b.node_count()),
+        bytes: built.memory_bytes(),
+    }
 }

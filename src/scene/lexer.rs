@@ -13,10 +13,13 @@ use std::path::Path;
 /// the line and column of its first offending byte.
 pub fn text_of<'a>(bytes: &'a [u8], path: &Path) -> Result<&'a str> {
     let (valid, found) = match std::str::from_utf8(bytes) {
-        Ok(text) => match text.find('\0') {
-            None => return Ok(text),
-            Some(at) => (at, "a NUL byte".to_string()),
-        },
+        // `contains` on bytes is the vectorised memchr; finding a `char`
+        // would step through the text one byte at a time.
+        Ok(text) if !bytes.contains(&0) => return Ok(text),
+        Ok(_) => (
+            bytes.iter().position(|&b| b == 0).unwrap_or_default(),
+            "a NUL byte".to_string(),
+        ),
         Err(e) => (
             e.valid_up_to(),
             format!("the byte 0x{:02x}, which is not UTF-8", bytes[e.valid_up_to()]),

@@ -147,22 +147,8 @@ impl Body<'_> {
                         format!("byte {}: the file ends before its last element", *at),
                     ));
                 };
-                let mut b = [0u8; 8];
-                b[..n].copy_from_slice(raw);
-                if *big {
-                    b[..n].reverse();
-                }
                 *at += n;
-                Ok(match kind {
-                    Scalar::I8 => b[0] as i8 as f64,
-                    Scalar::U8 => b[0] as f64,
-                    Scalar::I16 => i16::from_le_bytes([b[0], b[1]]) as f64,
-                    Scalar::U16 => u16::from_le_bytes([b[0], b[1]]) as f64,
-                    Scalar::I32 => i32::from_le_bytes([b[0], b[1], b[2], b[3]]) as f64,
-                    Scalar::U32 => u32::from_le_bytes([b[0], b[1], b[2], b[3]]) as f64,
-                    Scalar::F32 => f32::from_le_bytes([b[0], b[1], b[2], b[3]]) as f64,
-                    Scalar::F64 => f64::from_le_bytes(b),
-                })
+                Ok(decode(kind, raw, *big))
             }
         }
     }
@@ -368,6 +354,20 @@ pub fn parse_ply(bytes: &[u8], path: &Path) -> Result<Mesh> {
         if is_face && list_slot.is_none() {
             return Err(Error::file(path, "the face element has no vertex_indices list"));
         }
+        if let Body::Binary { bytes, at, big } = &mut body {
+            let fields = std::array::from_fn(|w| xyz.iter().chain(&nxyz).nth(w).copied().flatten());
+            let done = if is_vertex {
+                binary_vertices(bytes, at, *big, element, fields, (&mut positions, &mut normals), path)?
+            } else if is_face && element.properties.len() == 1 {
+                binary_faces(bytes, at, *big, element, vertex_count, &mut triangles, path)?;
+                true
+            } else {
+                false
+            };
+            if done {
+                continue;
+            }
+        }
         for _ in 0..element.count {
             let mut values = [0f64; 6];
             for (k, p) in element.properties.iter().enumerate() {
@@ -435,6 +435,176 @@ pub fn parse_ply(bytes: &[u8], path: &Path) -> Result<Mesh> {
         normals,
         corner_normals,
     })
+}
+
+/// A binary number of the given type at the start of `raw`.
+#[inline]
+fn decode(kind: Scalar, raw: &[u8], big: bool) -> f64 {
+    let mut b = [0u8; 8];
+    let n = kind.size();
+    b[..n].copy_from_slice(&raw[..n]);
+    if big {
+        b[..n].reverse();
+    }
+    match kind {
+        Scalar::I8 => b[0] as i8 as f64,
+        Scalar::U8 => b[0] as f64,
+        Scalar::I16 => i16::from_le_bytes([b[0], b[1]]) as f64,
+        Scalar::U16 => u16::from_le_bytes([b[0], b[1]]) as f64,
+        Scalar::I32 => i32::from_le_bytes([b[0], b[1], b[2], b[3]]) as f64,
+        Scalar::U32 => u32::from_le_bytes([b[0], b[1], b[2], b[3]]) as f64,
+        Scalar::F32 => f32::from_le_bytes([b[0], b[1], b[2], b[3]]) as f64,
+        Scalar::F64 => f64::from_le_bytes(b),
+    }
+}
+
+/// A binary vertex element whose records all have one size (no lists),
+/// read record by record at fixed offsets: what the general reader does,
+/// without asking each property its type. `fields` are the properties of
+/// x, y, z, nx, ny, nz. False (nothing read) when the records vary in size
+/// or the file is too short, which the general reader then reports.
+fn binary_vertices(
+    bytes: &[u8],
+    at: &mut usize,
+    big: bool,
+    element: &Element,
+    fields: [Option<usize>; 6],
+    (positions, normals): (&mut Vec<Vec3>, &mut Vec<Vec3>),
+    path: &Path,
+) -> Result<bool> {
+    if element.properties.iter().any(|p| p.list.is_some()) {
+        return Ok(false);
+    }
+    let record: usize = element.properties.iter().map(|p| p.value.size()).sum();
+    let offset = |k: usize| element.properties[..k].iter().map(|p| p.value.size()).sum::<usize>();
+    let Some(length) = (element.count as usize).checked_mul(record) else {
+        return Ok(false);
+    };
+    let Some(body) = bytes.get(*at..).and_then(|b| b.get(..length)) else {
+        return Ok(false);
+    };
+    let fields: Vec<(usize, Scalar)> = fields
+        .iter()
+        .flatten()
+        .map(|&k| (offset(k), element.properties[k].value))
+        .collect();
+    let has_normals = fields.len() == 6;
+    for (r, raw) in body.chunks_exact(record.max(1)).enumerate() {
+        let mut values = [0f32; 6];
+        for (value, &(offset, kind)) in values.iter_mut().zip(&fields) {
+            let v = decode(kind, &raw[offset..], big);
+            if !v.is_finite() || v.abs() > f32::MAX as f64 {
+                let place = Place::Byte(*at + r * record + offset);
+                return Err(place.error(path, format!("expected a finite coordinate, found {v}")));
+            }
+            *value = v as f32;
+        }
+        positions.push(Vec3::new(values[0], values[1], values[2]));
+        if has_normals {
+            normals.push(Vec3::new(values[3], values[4], values[5]));
+        }
+    }
+    *at += length;
+    Ok(true)
+}
+
+/// A binary face element of one property, its vertex index list, read
+/// with the general reader's checks and messages but none of its
+/// dispatch.
+fn binary_faces(
+    bytes: &[u8],
+    at: &mut usize,
+    big: bool,
+    element: &Element,
+    vertex_count: u64,
+    triangles: &mut Vec<[u32; 3]>,
+    path: &Path,
+) -> Result<()> {
+    let list = &element.properties[0];
+    let count_type = list.list.unwrap_or(list.value);
+    // The common layout, a uchar count of 3 and 32-bit indices, decoded as
+    // integers; from the first face of any other shape on, faces go the
+    // general way.
+    let mut done = 0;
+    if count_type == Scalar::U8 && matches!(list.value, Scalar::I32 | Scalar::U32) {
+        let signed = list.value == Scalar::I32;
+        while done < element.count
+            && let Some(raw) = bytes.get(*at..*at + 13)
+            && raw[0] == 3
+        {
+            let t: [i64; 3] = std::array::from_fn(|k| {
+                let word = [raw[1 + 4 * k], raw[2 + 4 * k], raw[3 + 4 * k], raw[4 + 4 * k]];
+                let bits = if big {
+                    u32::from_be_bytes(word)
+                } else {
+                    u32::from_le_bytes(word)
+                };
+                if signed { bits as i32 as i64 } else { bits as i64 }
+            });
+            if t.iter().any(|&i| i < 0 || i as u64 >= vertex_count) {
+                break;
+            }
+            triangles.push(t.map(|i| i as u32));
+            *at += 13;
+            done += 1;
+        }
+    }
+    binary_faces_from(bytes, at, big, element, (done, vertex_count), triangles, path)
+}
+
+/// The faces of [`binary_faces`] from face `from` on, each checked and
+/// located one number at a time.
+fn binary_faces_from(
+    bytes: &[u8],
+    at: &mut usize,
+    big: bool,
+    element: &Element,
+    (from, vertex_count): (u64, u64),
+    triangles: &mut Vec<[u32; 3]>,
+    path: &Path,
+) -> Result<()> {
+    let list = &element.properties[0];
+    let count_type = list.list.unwrap_or(list.value);
+    let read = |at: &mut usize, kind: Scalar| {
+        let Some(raw) = bytes.get(*at..*at + kind.size()) else {
+            return Err(Error::file(
+                path,
+                format!("byte {}: the file ends before its last element", *at),
+            ));
+        };
+        *at += kind.size();
+        Ok(decode(kind, raw, big))
+    };
+    let mut face = Vec::with_capacity(8);
+    for _ in from..element.count {
+        let place = Place::Byte(*at);
+        let n = read(at, count_type)?;
+        if !(0.0..=1e6).contains(&n) || n.fract() != 0.0 {
+            return Err(place.error(path, format!("expected a list length, found {n}")));
+        }
+        face.clear();
+        for _ in 0..n as usize {
+            let index_place = Place::Byte(*at);
+            let i = read(at, list.value)?;
+            if i < 0.0 || i.fract() != 0.0 || i >= vertex_count as f64 {
+                return Err(index_place.error(
+                    path,
+                    format!("face index {i} is out of range: the file has {vertex_count} vertices"),
+                ));
+            }
+            face.push(i as u32);
+        }
+        if face.len() < 3 {
+            return Err(place.error(
+                path,
+                format!("expected a face of at least 3 vertices, found {}", face.len()),
+            ));
+        }
+        for j in 1..face.len() - 1 {
+            triangles.push([face[0], face[j], face[j + 1]]);
+        }
+    }
+    Ok(())
 }
 
 /// Writes a mesh as PLY (used by the tests to make PLY twins of OBJ
@@ -578,5 +748,43 @@ mod tests {
 
     fn err_bytes(b: &[u8]) -> String {
         parse_ply(b, Path::new("p.ply")).unwrap_err().to_string()
+    }
+
+    #[test]
+    fn binary_faces_of_any_shape_mix() {
+        for (big, index_type) in [(false, "int"), (true, "uint"), (false, "uint"), (true, "int")] {
+            let format = if big {
+                "binary_big_endian"
+            } else {
+                "binary_little_endian"
+            };
+            let mut file = format!(
+                "ply\nformat {format} 1.0\nelement vertex 4\nproperty float x\nproperty float y\nproperty float z\n\
+                 element face 3\nproperty list uchar {index_type} vertex_indices\nend_header\n"
+            )
+            .into_bytes();
+            let header = file.len();
+            for v in [[0f32, 0., 0.], [1., 0., 0.], [1., 1., 0.], [0., 1., 0.]] {
+                for c in v {
+                    file.extend(if big { c.to_be_bytes() } else { c.to_le_bytes() });
+                }
+            }
+            for face in [&[0u32, 1, 2][..], &[0, 1, 2, 3], &[3, 2, 1]] {
+                file.push(face.len() as u8);
+                for &i in face {
+                    file.extend(if big { i.to_be_bytes() } else { i.to_le_bytes() });
+                }
+            }
+            let m = parse_ply(&file, Path::new("p.ply")).unwrap();
+            assert_eq!(m.triangles, vec![[0, 1, 2], [0, 1, 2], [0, 2, 3], [3, 2, 1]]);
+            // An index out of range in the last triangle: located at its byte.
+            let last = file.len() - 4;
+            file[last..].copy_from_slice(&if big { 4u32.to_be_bytes() } else { 4u32.to_le_bytes() });
+            assert_eq!(
+                err_bytes(&file),
+                format!("p.ply: byte {last}: face index 4 is out of range: the file has 4 vertices")
+            );
+            assert_eq!(last, header + 48 + 13 + 17 + 9);
+        }
     }
 }
