@@ -29,6 +29,7 @@
 //! ```
 
 pub mod accel;
+pub mod budget;
 pub mod cli;
 pub mod error;
 pub mod geometry;

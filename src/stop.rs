@@ -22,15 +22,19 @@ extern "C" fn on_signal(_: libc::c_int) {
     SIGNALLED.store(true, Ordering::Relaxed);
 }
 
-/// Makes SIGINT and SIGTERM request a stop instead of killing the process.
+/// Makes SIGINT and SIGTERM request a stop instead of killing the process,
+/// and a file-size limit (`ulimit -f`) an error on the write that passes
+/// it (EFBIG), which names the file and removes the temporary, instead of
+/// SIGXFSZ ending the process with the temporary left behind.
 pub fn install_signal_handlers() {
     #[cfg(unix)]
     // SAFETY: the handler only stores to an atomic, which is
-    // async-signal-safe.
+    // async-signal-safe; ignoring SIGXFSZ installs no code at all.
     unsafe {
         let handler = on_signal as extern "C" fn(libc::c_int) as libc::sighandler_t;
         libc::signal(libc::SIGINT, handler);
         libc::signal(libc::SIGTERM, handler);
+        libc::signal(libc::SIGXFSZ, libc::SIG_IGN);
     }
 }
 

@@ -167,7 +167,10 @@ fn convert_writes_a_ply_twin_and_stats_json_records_the_render() {
         let bytes = std::fs::read(&out).unwrap();
         assert!(bytes.starts_with(format!("ply\nformat {format} 1.0").as_bytes()));
         let ply = parse_ply(&bytes, &out).unwrap();
-        assert_eq!((ply.positions, ply.triangles), (obj.positions.clone(), obj.triangles.clone()));
+        assert_eq!(
+            (ply.positions, ply.triangles),
+            (obj.positions.clone(), obj.triangles.clone())
+        );
     }
     let o = gridtrace(&["convert", obj_path.to_str().unwrap(), "out.obj"], &dir);
     assert_eq!(o.status.code(), Some(2));
@@ -183,7 +186,17 @@ fn convert_writes_a_ply_twin_and_stats_json_records_the_render() {
     )
     .unwrap();
     let o = gridtrace(
-        &["-input", "scene.txt", "-size", "40", "30", "-accel", "bvh", "-stats_json", "s.json"],
+        &[
+            "-input",
+            "scene.txt",
+            "-size",
+            "40",
+            "30",
+            "-accel",
+            "bvh",
+            "-stats_json",
+            "s.json",
+        ],
         &dir,
     );
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));

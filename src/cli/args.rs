@@ -156,6 +156,11 @@ pub const FLAGS: &[FlagSpec] = &[
         "with -time_limit: write the unfinished image, its unrendered tiles black",
     ),
     flag(
+        "max_memory",
+        "<size>",
+        "refuse, before allocating, an image, kept samples, grid or meshes needing more (512M, 4G; default: half the physical memory)",
+    ),
+    flag(
         "stats_json",
         "<file>",
         "the statistics, each phase's time and the structure's size as JSON (docs/stats.schema.json)",
@@ -235,6 +240,8 @@ pub struct RenderArgs {
     pub write_partial: bool,
     /// `-stats_json`.
     pub stats_json: Option<PathBuf>,
+    /// `-max_memory`, in bytes.
+    pub max_memory: Option<u64>,
     /// The words the flags were read from, for the record in `-stats_json`.
     pub words: Vec<String>,
     /// `-light_samples`: shadow samples per area light and shading point.
@@ -273,6 +280,7 @@ impl Default for RenderArgs {
             time_limit: None,
             write_partial: false,
             stats_json: None,
+            max_memory: None,
             words: Vec::new(),
             light_samples: 1,
             render_samples: None,
@@ -409,6 +417,12 @@ pub fn parse_render_args(words: &[String]) -> Result<RenderArgs> {
             }
             "write_partial" => a.write_partial = true,
             "stats_json" => a.stats_json = Some(w.path("a JSON file")?),
+            "max_memory" => {
+                let text = w.value("a size (512M, 4G)")?;
+                a.max_memory = Some(crate::budget::parse_size(text).ok_or_else(|| {
+                    Error::Usage(format!("-max_memory expects a size such as 512M or 4G, found `{text}`"))
+                })?);
+            }
             "light_samples" => a.light_samples = w.uint("a sample count", 1, MAX_SAMPLES)?,
             "stats" => {}
             "threads" | "j" => a.threads = Some(w.uint("a thread count", 1, 1024)? as usize),

@@ -179,6 +179,26 @@ pub fn resolve_accel(args: &RenderArgs) -> Result<AccelKind> {
     }
 }
 
+/// Refuses an image, or the samples a filter keeps, that would pass the
+/// memory budget.
+fn check_image_memory(job: &RenderJob) -> Result<()> {
+    let (w, h) = job.args.size;
+    let pixels = w as u64 * h as u64;
+    // The frame, its colours and the encoded file.
+    let per_pixel = std::mem::size_of::<crate::render::Sample>() as u64 + 16;
+    crate::budget::check(|| format!("a {w}x{h} image"), pixels * per_pixel)?;
+    let sampling = job.sampling();
+    if job.args.render_samples.is_some() || sampling.filter.is_some() {
+        let spp = sampling.sampler.count() as u64;
+        let bytes = pixels * spp * std::mem::size_of::<crate::render::SubSample>() as u64;
+        crate::budget::check(
+            || format!("keeping {spp} samples a pixel of a {w}x{h} image for its filter"),
+            bytes,
+        )?;
+    }
+    Ok(())
+}
+
 /// Builds the structure the flags ask for over the scene.
 pub fn build_accel(args: &RenderArgs, scene: &Scene) -> Result<Structure> {
     let options = BuildOptions {
@@ -194,9 +214,13 @@ pub fn run_render(job: &RenderJob) -> Result<()> {
     for out in job.outputs() {
         check_output_path(out)?;
     }
+    if let Some(bytes) = a.max_memory {
+        crate::budget::set_limit(bytes);
+    }
     if let Some(GridSpec::Cells(cells)) = a.grid {
         check_resolution(cells)?;
     }
+    check_image_memory(job)?;
     let kind = resolve_accel(a)?;
     if (a.visualize_grid || a.visualize_grid_count) && !matches!(kind, AccelKind::Grid | AccelKind::Nested) {
         return Err(Error::Usage(

@@ -48,8 +48,10 @@ impl ImageFormat {
 /// Checks, before any rendering, that `path` can be written: a known
 /// extension and an existing folder.
 pub fn check_output_path(path: &Path) -> Result<()> {
-    ImageFormat::from_path(path)?;
-    check_output_dir(path)
+    // A folder first: its name has no extension, and "unknown format"
+    // would not say what is wrong.
+    check_output_dir(path)?;
+    ImageFormat::from_path(path).map(|_| ())
 }
 
 /// Checks, before any work, that a file can be made at `path`: its folder
@@ -85,9 +87,10 @@ pub fn check_output_dir(path: &Path) -> Result<()> {
     }
 }
 
-/// `-` names standard output (PNG), for piping into another program.
+/// `-` (or `/dev/stdout`, which has no extension to choose a format by)
+/// names standard output (PNG), for piping into another program.
 pub fn is_stdout(path: &Path) -> bool {
-    path.as_os_str() == "-"
+    path.as_os_str() == "-" || path.as_os_str() == "/dev/stdout"
 }
 
 fn parent_dir(path: &Path) -> PathBuf {

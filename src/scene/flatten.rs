@@ -15,6 +15,14 @@ use glam::{Affine3A, Mat3, Mat4, Vec3};
 pub fn flatten(scene: &SceneDesc) -> Result<World> {
     let mut world = World::default();
     if let Some(root) = &scene.root {
+        // A mesh placed many times is copied each time: a small file can
+        // name more triangles than memory holds, so count them first.
+        let (triangles, others) = count(root);
+        let bytes = triangles * (std::mem::size_of::<Triangle>() + 4 + 36) as u64 + others * 96;
+        crate::budget::check(
+            || format!("the flattened scene ({triangles} triangles, {others} other primitives)"),
+            bytes,
+        )?;
         walk(root, Mat4::IDENTITY, scene.mesh_normals, &mut world)?;
     }
     if world.primitive_count() as u64 > PrimRef::MAX_INDEX as u64 {
@@ -48,6 +56,17 @@ fn singular() -> Error {
     Error::Invalid(
         "a Transform has a singular matrix (zero scale?), so a sphere or plane under it cannot be placed".into(),
     )
+}
+
+/// Triangles and other primitives the tree flattens into.
+fn count(obj: &ObjectDesc) -> (u64, u64) {
+    match obj {
+        ObjectDesc::Group(children) => children.iter().map(count).fold((0, 0), |a, b| (a.0 + b.0, a.1 + b.1)),
+        ObjectDesc::Transform { child, .. } => count(child),
+        ObjectDesc::Triangle { .. } => (1, 0),
+        ObjectDesc::Mesh { mesh, .. } => (mesh.triangles.len() as u64, 0),
+        ObjectDesc::Sphere { .. } | ObjectDesc::Plane { .. } => (0, 1),
+    }
 }
 
 fn walk(obj: &ObjectDesc, m: Mat4, normals_mode: MeshNormals, world: &mut World) -> Result<()> {

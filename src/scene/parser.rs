@@ -768,6 +768,12 @@ impl<'a> Parser<'a> {
                 ),
             ));
         };
+        // Reading holds the file and the mesh, which is no larger.
+        let bytes = std::fs::metadata(&path).map_or(0, |m| m.len());
+        crate::budget::check(
+            || format!("the mesh {name} ({})", crate::budget::size_text(bytes)),
+            2 * bytes,
+        )?;
         let mesh = Arc::new(read(&path)?);
         self.meshes.insert(name.to_string(), mesh.clone());
         Ok(mesh)

@@ -189,7 +189,11 @@ pub fn check_resolution(cells: [u32; 3]) -> Result<()> {
             cells[0], cells[1], cells[2]
         )));
     }
-    Ok(())
+    // A cell's entry in the table and its share of the lists, at least.
+    crate::budget::check(
+        || format!("a grid of {}x{}x{} cells", cells[0], cells[1], cells[2]),
+        total * 16,
+    )
 }
 
 /// Inserts `prims` into the cells of `geometry` they overlap: triangles by
