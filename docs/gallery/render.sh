@@ -11,3 +11,6 @@ gridtrace -input depth_of_field.txt -size 320 240 -output depth_of_field.png -so
 gridtrace demo -output demo.png -quiet
 gridtrace converge -input soft_shadows.txt -size 160 120 --spp 1,4,16,64,256 --reference-spp 4096 \
     --csv converge.csv --svg converge.svg
+bunny=${GRIDTRACE_SHARED:-$root/../shared}/scenes/assignment6/scene6_07_bunny_mesh_40k.txt
+gridtrace -input "$bunny" -size 300 300 -grid 20 20 20 -cost_image cost_grid.png -quiet
+gridtrace -input "$bunny" -size 300 300 -accel bvh -cost_image cost_bvh.png -quiet

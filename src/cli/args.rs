@@ -156,6 +156,16 @@ pub const FLAGS: &[FlagSpec] = &[
         "with -time_limit: write the unfinished image, its unrendered tiles black",
     ),
     flag(
+        "cost_image",
+        "<file>",
+        "a heat map of what each pixel's rays cost (see -cost), on the viridis map with its scale",
+    ),
+    flag(
+        "cost",
+        "tests|cells|time",
+        "what -cost_image shows: primitive tests (the default), grid cells entered, or microseconds",
+    ),
+    flag(
         "max_memory",
         "<size>",
         "refuse, before allocating, an image, kept samples, grid or meshes needing more (512M, 4G; default: half the physical memory)",
@@ -242,6 +252,10 @@ pub struct RenderArgs {
     pub stats_json: Option<PathBuf>,
     /// `-max_memory`, in bytes.
     pub max_memory: Option<u64>,
+    /// `-cost_image`.
+    pub cost_image: Option<PathBuf>,
+    /// `-cost`.
+    pub cost: crate::render::CostMeasure,
     /// The words the flags were read from, for the record in `-stats_json`.
     pub words: Vec<String>,
     /// `-light_samples`: shadow samples per area light and shading point.
@@ -281,6 +295,8 @@ impl Default for RenderArgs {
             write_partial: false,
             stats_json: None,
             max_memory: None,
+            cost_image: None,
+            cost: crate::render::CostMeasure::Tests,
             words: Vec::new(),
             light_samples: 1,
             render_samples: None,
@@ -417,6 +433,12 @@ pub fn parse_render_args(words: &[String]) -> Result<RenderArgs> {
             }
             "write_partial" => a.write_partial = true,
             "stats_json" => a.stats_json = Some(w.path("a JSON file")?),
+            "cost_image" => a.cost_image = Some(w.path("an image file")?),
+            "cost" => {
+                let name = w.value("tests, cells or time")?;
+                a.cost = crate::render::CostMeasure::named(name)
+                    .ok_or_else(|| Error::Usage(format!("-cost expects tests, cells or time, found `{name}`")))?;
+            }
             "max_memory" => {
                 let text = w.value("a size (512M, 4G)")?;
                 a.max_memory = Some(crate::budget::parse_size(text).ok_or_else(|| {

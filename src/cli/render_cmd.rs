@@ -5,11 +5,12 @@ use super::args::{GridSpec, RenderArgs, parse_render_args};
 use crate::accel::grid::check_resolution;
 use crate::accel::{self, AccelKind, BuildOptions, Structure};
 use crate::error::{Error, Result};
+use crate::image::heatmap::heatmap;
 use crate::image::{check_output_path, write_image};
 use crate::render::sampling::{filter_image, samples_image};
 use crate::render::visualize::{GridLook, render_grid};
 use crate::render::{
-    Filter, Progress, ProgressMode, Sampler, Sampling, Scene, ShadingOptions, Tracer, render_sampled,
+    Filter, Progress, ProgressMode, Sampler, Sampling, Scene, ShadingOptions, Tracer, render_costs, render_sampled,
     render_sampled_keeping,
 };
 use crate::scene::{parse_scene, parse_scene_file, parse_scene_with_meshes};
@@ -61,6 +62,7 @@ impl RenderJob {
             .chain(a.normals.iter().map(PathBuf::as_path))
             .chain(a.render_samples.iter().map(|r| r.0.as_path()))
             .chain(a.render_filter.iter().map(|r| r.0.as_path()))
+            .chain(a.cost_image.iter().map(PathBuf::as_path))
             .collect()
     }
 
@@ -327,6 +329,17 @@ pub fn run_render(job: &RenderJob) -> Result<()> {
     }
     if let Some(out) = &a.normals {
         write_image(out, width, height, &frame.normal_image())?;
+    }
+    if let Some(out) = &a.cost_image {
+        // A second pass, as the first pairs neighbouring pixels' rays and
+        // so cannot say which pixel a test belongs to; its counts are the
+        // same as the render's.
+        let quiet = Progress::new(ProgressMode::Quiet, tiles);
+        let (costs, _) = pool.install(|| render_costs(&scene, &tracer, (width, height), &sampling, &quiet));
+        let values: Vec<f64> = costs.iter().map(|c| a.cost.of(c)).collect();
+        let title = format!("{}, {}", a.cost.title(), built.name());
+        let (w, h, pixels) = heatmap(width, height, &values, &title);
+        write_image(out, w, h, &pixels)?;
     }
     phases.write = start.elapsed() - elapsed;
     let summary = RenderSummary {

@@ -8,6 +8,7 @@
 //! never leaves a partial image behind.
 
 pub mod font;
+pub mod heatmap;
 
 use crate::error::{Error, Result};
 use glam::Vec3;

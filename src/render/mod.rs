@@ -323,58 +323,21 @@ fn sample_frame(
         let subs = if keep { frame.centre_samples() } else { Vec::new() };
         return (frame, subs, stats);
     }
-    let tmin = scene.camera.tmin();
     let n = sampling.sampler.count() as usize;
     // A pixel's samples are held until the end only where a filter or the
     // caller needs them; otherwise each pixel is reduced to its mean at once.
     let hold = keep || sampling.filter.is_some();
     let per_pixel = if hold { n } else { 1 };
-    let side = width.max(height) as f32;
-    // Through the lens where the camera has one, which takes the sample's
-    // next two numbers.
-    let eye_ray = |i: u32, j: u32, (ox, oy): (f32, f32), rng: &mut SampleRng| {
-        let x = (i as f32 + ox - width as f32 / 2.0) / side;
-        let y = (j as f32 + oy - height as f32 / 2.0) / side;
-        if scene.camera.has_lens() {
-            scene.camera.lens_ray(x, y, rng.next2())
-        } else {
-            scene.camera.ray(x, y)
-        }
-    };
-    let sub = |offset, traced| SubSample {
-        offset,
-        sample: Sample::traced(traced),
-    };
     let blank = SubSample {
         offset: (0.5, 0.5),
         sample: Sample::MISS,
     };
-    // A pixel's samples in pairs where the camera's rays share an origin,
-    // as `render` pairs neighbouring pixels; which samples pair depends on
-    // the sample index only.
-    let paired = scene.camera.rays_share_origin();
+    let trace_pixel = pixel_tracer(scene, tracer, (width, height), sampling);
     let (subs, stats) = render_tiles(width, height, per_pixel, blank, progress, |i0, i1, j, stats, out| {
         let mut own = Vec::with_capacity(n);
         for i in i0..i1 {
-            let pixel = (height - 1 - j) as u64 * width as u64 + i as u64;
-            let offset = |k: usize| sampling.sampler.offset(pixel, k as u32, sampling.seed);
-            let rng = |k: usize| SampleRng::new(sampling.seed, pixel, k as u32, n as u32, sampling.sampler.pattern());
             own.clear();
-            let mut k = 0;
-            while paired && k + 1 < n {
-                let (oa, ob) = (offset(k), offset(k + 1));
-                let (mut ra, mut rb) = (rng(k), rng(k + 1));
-                let (a, b) = (eye_ray(i, j, oa, &mut ra), eye_ray(i, j, ob, &mut rb));
-                let [sa, sb] = tracer.trace_eye_pair([&a, &b], tmin, [&mut ra, &mut rb], stats);
-                own.extend([sub(oa, sa), sub(ob, sb)]);
-                k += 2;
-            }
-            for k in k..n {
-                let o = offset(k);
-                let mut r = rng(k);
-                let ray = eye_ray(i, j, o, &mut r);
-                own.push(sub(o, tracer.trace_eye(&ray, tmin, paired, &mut r, stats)));
-            }
+            trace_pixel(i, j, stats, &mut own);
             if hold {
                 out.extend_from_slice(&own);
             } else {
@@ -396,6 +359,144 @@ fn sample_frame(
     };
     let subs = if keep { subs } else { Vec::new() };
     (Frame { width, height, samples }, subs, stats)
+}
+
+/// `trace(i, j_from_bottom, stats, own)` pushes the samples of pixel
+/// `(i, j)` onto `own`, as `sampling` places them: the one walk of a
+/// pixel's samples that every sampled render and the cost pass share.
+fn pixel_tracer<'a>(
+    scene: &'a Scene,
+    tracer: &'a Tracer,
+    (width, height): (u32, u32),
+    sampling: &'a Sampling,
+) -> impl Fn(u32, u32, &mut RayStats, &mut Vec<SubSample>) + Sync + 'a {
+    let tmin = scene.camera.tmin();
+    let n = sampling.sampler.count() as usize;
+    let side = width.max(height) as f32;
+    // Through the lens where the camera has one, which takes the sample's
+    // next two numbers.
+    let eye_ray = move |i: u32, j: u32, (ox, oy): (f32, f32), rng: &mut SampleRng| {
+        let x = (i as f32 + ox - width as f32 / 2.0) / side;
+        let y = (j as f32 + oy - height as f32 / 2.0) / side;
+        if scene.camera.has_lens() {
+            scene.camera.lens_ray(x, y, rng.next2())
+        } else {
+            scene.camera.ray(x, y)
+        }
+    };
+    let sub = |offset, traced| SubSample {
+        offset,
+        sample: Sample::traced(traced),
+    };
+    // A pixel's samples in pairs where the camera's rays share an origin,
+    // as `render` pairs neighbouring pixels; which samples pair depends on
+    // the sample index only.
+    let paired = scene.camera.rays_share_origin();
+    move |i, j, stats, own| {
+        let pixel = (height - 1 - j) as u64 * width as u64 + i as u64;
+        let offset = |k: usize| sampling.sampler.offset(pixel, k as u32, sampling.seed);
+        let rng = |k: usize| SampleRng::new(sampling.seed, pixel, k as u32, n as u32, sampling.sampler.pattern());
+        let mut k = 0;
+        while paired && k + 1 < n {
+            let (oa, ob) = (offset(k), offset(k + 1));
+            let (mut ra, mut rb) = (rng(k), rng(k + 1));
+            let (a, b) = (eye_ray(i, j, oa, &mut ra), eye_ray(i, j, ob, &mut rb));
+            let [sa, sb] = tracer.trace_eye_pair([&a, &b], tmin, [&mut ra, &mut rb], stats);
+            own.extend([sub(oa, sa), sub(ob, sb)]);
+            k += 2;
+        }
+        for k in k..n {
+            let o = offset(k);
+            let mut r = rng(k);
+            let ray = eye_ray(i, j, o, &mut r);
+            own.push(sub(o, tracer.trace_eye(&ray, tmin, paired, &mut r, stats)));
+        }
+    }
+}
+
+/// What one pixel's rays cost: primitive tests, grid cells entered, and
+/// seconds, summed over its samples and their whole ray trees.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct PixelCost {
+    pub tests: u64,
+    pub cells: u64,
+    pub seconds: f32,
+}
+
+/// Which cost a cost image shows.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum CostMeasure {
+    /// Ray/primitive tests, as the statistics count them.
+    #[default]
+    Tests,
+    /// Grid cells entered.
+    Cells,
+    /// Time, in microseconds.
+    Time,
+}
+
+impl CostMeasure {
+    pub fn named(name: &str) -> Option<CostMeasure> {
+        Some(match name {
+            "tests" => CostMeasure::Tests,
+            "cells" => CostMeasure::Cells,
+            "time" => CostMeasure::Time,
+            _ => return None,
+        })
+    }
+
+    pub fn of(self, cost: &PixelCost) -> f64 {
+        match self {
+            CostMeasure::Tests => cost.tests as f64,
+            CostMeasure::Cells => cost.cells as f64,
+            CostMeasure::Time => cost.seconds as f64 * 1e6,
+        }
+    }
+
+    /// What the legend says is measured.
+    pub fn title(self) -> &'static str {
+        match self {
+            CostMeasure::Tests => "primitive tests per pixel",
+            CostMeasure::Cells => "grid cells entered per pixel",
+            CostMeasure::Time => "microseconds per pixel",
+        }
+    }
+}
+
+/// Traces every pixel's samples as the sampled render does and records
+/// each pixel's cost (rows from the top). The counts are the render's own:
+/// they sum to its statistics, which are returned too; the times are
+/// measured per pixel, so they vary from run to run.
+pub fn render_costs(
+    scene: &Scene,
+    tracer: &Tracer,
+    size: (u32, u32),
+    sampling: &Sampling,
+    progress: &Progress,
+) -> (Vec<PixelCost>, RayStats) {
+    let trace_pixel = pixel_tracer(scene, tracer, size, sampling);
+    let n = sampling.sampler.count() as usize;
+    render_tiles(
+        size.0,
+        size.1,
+        1,
+        PixelCost::default(),
+        progress,
+        |i0, i1, j, stats, out| {
+            let mut own = Vec::with_capacity(n);
+            for i in i0..i1 {
+                own.clear();
+                let before = *stats;
+                let start = std::time::Instant::now();
+                trace_pixel(i, j, stats, &mut own);
+                out.push(PixelCost {
+                    tests: stats.intersections - before.intersections,
+                    cells: stats.cells_traversed - before.cells_traversed,
+                    seconds: start.elapsed().as_secs_f32(),
+                });
+            }
+        },
+    )
 }
 
 impl Frame {

@@ -409,12 +409,10 @@ fn join(pieces: Vec<Piece>, path: &Path) -> Result<Mesh> {
             );
             (r.line, r.column, message)
         });
-        let first_error = match (&piece.error, reach) {
-            // A reach is recorded before any error at its own word.
-            (Some(e), Some(r)) => Some(if (r.0, r.1) <= (e.0, e.1) { r } else { e.clone() }),
-            (Some(e), None) => Some(e.clone()),
-            (None, r) => r,
-        };
+        // Parsing a piece ends at its error, so every reach it recorded was
+        // read before the error; one that fails is where a single pass
+        // would have stopped.
+        let first_error = reach.or_else(|| piece.error.clone());
         if let Some((line, column, message)) = first_error {
             return Err(located(line_base + line, column, message));
         }
@@ -843,7 +841,7 @@ mod tests {
         prop_oneof![
             4 => (-2.0f32..2.0, -2.0f32..2.0, -2.0f32..2.0).prop_map(|(x, y, z)| format!("v {x} {y} {z}")),
             2 => (-1.0f32..1.0, -1.0f32..1.0).prop_map(|(x, y)| format!("vn {x} {y} 1")),
-            4 => prop::collection::vec((-6i32..8, prop::option::of(-3i32..4)), 3..6).prop_map(|corners| {
+            4 => prop::collection::vec((-6i32..8, prop::option::of(-3i32..4)), 1..6).prop_map(|corners| {
                 let words: Vec<String> = corners
                     .iter()
                     .map(|(v, n)| match n {
@@ -884,6 +882,24 @@ mod tests {
         // 16777217 lies halfway between the f32s 16777216 and 16777218.
         for word in ["16777217", "16777217.0", "1.6777217e7", "-16777219"] {
             assert_eq!(parse_f32(word.as_bytes()), word.parse::<f32>().ok(), "{word}");
+        }
+    }
+
+    #[test]
+    fn a_failing_reach_comes_before_a_later_error_on_its_line() {
+        // Found by the mesh fuzz target: the face is too short, but its
+        // first corner already reached before the first vertex.
+        let text = "f 6 7 1\nf -1 -1\nv6";
+        let whole = parse(text).unwrap_err().to_string();
+        assert_eq!(
+            whole,
+            "t.obj:2:3: vertex index -1 reaches before the first vertex (0 defined so far)"
+        );
+        for pieces in 2..5 {
+            let split = parse_obj_in_pieces(text, Path::new("t.obj"), pieces)
+                .unwrap_err()
+                .to_string();
+            assert_eq!(split, whole, "{pieces} pieces");
         }
     }
 
