@@ -156,6 +156,16 @@ pub const FLAGS: &[FlagSpec] = &[
         "with -time_limit: write the unfinished image, its unrendered tiles black",
     ),
     flag(
+        "crop",
+        "<x0> <x1> <y0> <y1>",
+        "render only columns x0..x1 and rows y0..y1 (from the top) of the frame, exactly as the whole render has them",
+    ),
+    flag(
+        "tile",
+        "<i>/<n>",
+        "render tile i of n (bands of whole rows, from the top) for `gridtrace merge`; writes OUTPUT.tile beside the image",
+    ),
+    flag(
         "cost_image",
         "<file>",
         "a heat map of what each pixel's rays cost (see -cost), on the viridis map with its scale",
@@ -254,6 +264,10 @@ pub struct RenderArgs {
     pub max_memory: Option<u64>,
     /// `-cost_image`.
     pub cost_image: Option<PathBuf>,
+    /// `-crop`: x0, x1, y0, y1.
+    pub crop: Option<[u32; 4]>,
+    /// `-tile`: index and count.
+    pub tile: Option<(u32, u32)>,
     /// `-cost`.
     pub cost: crate::render::CostMeasure,
     /// The words the flags were read from, for the record in `-stats_json`.
@@ -296,6 +310,8 @@ impl Default for RenderArgs {
             stats_json: None,
             max_memory: None,
             cost_image: None,
+            crop: None,
+            tile: None,
             cost: crate::render::CostMeasure::Tests,
             words: Vec::new(),
             light_samples: 1,
@@ -434,6 +450,25 @@ pub fn parse_render_args(words: &[String]) -> Result<RenderArgs> {
             "write_partial" => a.write_partial = true,
             "stats_json" => a.stats_json = Some(w.path("a JSON file")?),
             "cost_image" => a.cost_image = Some(w.path("an image file")?),
+            "crop" => {
+                let mut c = [0u32; 4];
+                for (v, what) in c.iter_mut().zip(["x0", "x1", "y0", "y1"]) {
+                    *v = w.uint(what, 0, MAX_SIDE)?;
+                }
+                a.crop = Some(c);
+            }
+            "tile" => {
+                let text = w.value("a tile as i/n (0/4 is the first of four)")?;
+                let parsed = text
+                    .split_once('/')
+                    .and_then(|(i, n)| Some((i.parse::<u32>().ok()?, n.parse::<u32>().ok()?)))
+                    .filter(|&(i, n)| (1..=4096).contains(&n) && i < n);
+                a.tile = Some(parsed.ok_or_else(|| {
+                    Error::Usage(format!(
+                        "-tile expects i/n with 0 <= i < n <= 4096 (0/4 is the first of four), found `{text}`"
+                    ))
+                })?);
+            }
             "cost" => {
                 let name = w.value("tests, cells or time")?;
                 a.cost = crate::render::CostMeasure::named(name)

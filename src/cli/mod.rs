@@ -10,6 +10,7 @@ pub mod converge;
 pub mod convert;
 pub mod flags;
 pub mod grid_tools;
+pub mod merge;
 pub mod plot;
 mod render_cmd;
 pub mod sweep;
@@ -57,6 +58,11 @@ pub const SUBCOMMANDS: &[SubcommandSpec] = &[
     sub(
         "convert MESH.obj|MESH.ply OUT.ply [--ascii|--big-endian]",
         "writes the mesh as PLY, binary little-endian unless asked otherwise: the format that loads fastest",
+    ),
+    sub(
+        "merge -output FRAME.png TILE.png...",
+        "puts tiles rendered with -tile i/n back into their frame, after checking that they come from one scene \
+         and one set of flags and cover it exactly once; prints their summed statistics",
     ),
     sub(
         "voxels -input F -grid NX NY NZ",
@@ -147,6 +153,7 @@ pub fn run(argv: &[String]) -> i32 {
         Some("converge") => converge::run_converge(&words[1..]),
         Some("view") => view::run_view(&words[1..]),
         Some("convert") => convert::run_convert(&words[1..]),
+        Some("merge") => merge::run_merge(&words[1..]),
         Some("bench") => bench::run_bench(&words[1..]),
         Some(_) => args::parse_render_args(words).and_then(|a| run_render(&RenderJob::from_args(a)?)),
     };

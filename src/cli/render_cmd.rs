@@ -2,6 +2,7 @@
 //! trace, write, report.
 
 use super::args::{GridSpec, RenderArgs, parse_render_args};
+use super::merge::{TileRecord, tile_record_path};
 use crate::accel::grid::check_resolution;
 use crate::accel::{self, AccelKind, BuildOptions, Structure};
 use crate::error::{Error, Result};
@@ -10,8 +11,8 @@ use crate::image::{check_output_path, write_image};
 use crate::render::sampling::{filter_image, samples_image};
 use crate::render::visualize::{GridLook, render_grid};
 use crate::render::{
-    Filter, Progress, ProgressMode, Sampler, Sampling, Scene, ShadingOptions, Tracer, render_costs, render_sampled,
-    render_sampled_keeping,
+    Filter, Progress, ProgressMode, Sampler, Sampling, Scene, ShadingOptions, Tracer, Window, render_costs,
+    render_sampled, render_sampled_keeping, render_sampled_window,
 };
 use crate::scene::{parse_scene, parse_scene_file, parse_scene_with_meshes};
 use crate::stats::{Phases, RenderSummary, StructureFigures, format_block, stats_record};
@@ -97,6 +98,69 @@ impl RenderJob {
             .and_then(|p| p.file_name())
             .map(|p| p.to_string_lossy().into_owned())
             .unwrap_or_default()
+    }
+
+    /// The part of the frame `-crop` or `-tile` asks for, checked against
+    /// the image size and the flags it cannot go with.
+    pub fn window(&self) -> Result<Option<Window>> {
+        let a = &self.args;
+        let (width, height) = a.size;
+        let window = match (a.crop, a.tile) {
+            (Some(_), Some(_)) => return Err(Error::Usage("-crop and -tile each choose the pixels: give one".into())),
+            (Some([x0, x1, y0, y1]), None) => {
+                if !(x0 < x1 && x1 <= width && y0 < y1 && y1 <= height) {
+                    return Err(Error::Usage(format!(
+                        "-crop {x0} {x1} {y0} {y1}: expected x0 < x1 <= {width} and y0 < y1 <= {height} (the image size)"
+                    )));
+                }
+                Window { x0, x1, y0, y1 }
+            }
+            (None, Some((index, count))) => {
+                if count > height {
+                    return Err(Error::Usage(format!(
+                        "-tile {index}/{count}: a {height}-row image splits into at most {height} tiles"
+                    )));
+                }
+                if a.output.as_ref().is_some_and(|o| crate::image::is_stdout(o)) {
+                    return Err(Error::Usage(
+                        "-tile writes a record beside its image: give -output a file".into(),
+                    ));
+                }
+                Window::tile(index, count, (width, height))
+            }
+            (None, None) => return Ok(None),
+        };
+        if a.visualize_grid || a.visualize_grid_count || a.cost_image.is_some() || a.render_samples.is_some() {
+            return Err(Error::Usage(
+                "-crop and -tile render the picture only: not with -visualize_grid, -cost_image or -render_samples"
+                    .into(),
+            ));
+        }
+        Ok(Some(window))
+    }
+
+    /// What makes two tiles parts of one frame: the scene file's bytes and
+    /// every flag but those that choose the pixels, the files written, the
+    /// threads and the messages.
+    pub fn digest(&self) -> Result<u64> {
+        let mut flags = self.args.clone();
+        flags.crop = None;
+        flags.tile = None;
+        flags.output = None;
+        flags.depth = None;
+        flags.normals = None;
+        flags.stats_json = None;
+        flags.threads = None;
+        flags.quiet = false;
+        flags.words = Vec::new();
+        let mut bytes = format!("{flags:?}").into_bytes();
+        if let SceneSource::File(path) = &self.source {
+            bytes.extend(std::fs::read(path).map_err(|e| Error::file(path, e))?);
+        }
+        // FNV-1a: a stable hash, the same on every machine and build.
+        Ok(bytes.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, &b| {
+            (h ^ b as u64).wrapping_mul(0x100_0000_01b3)
+        }))
     }
 
     /// The sampling the flags ask for.
@@ -223,6 +287,7 @@ pub fn run_render(job: &RenderJob) -> Result<()> {
         check_resolution(cells)?;
     }
     check_image_memory(job)?;
+    let window = job.window()?;
     let kind = resolve_accel(a)?;
     if (a.visualize_grid || a.visualize_grid_count) && !matches!(kind, AccelKind::Grid | AccelKind::Nested) {
         return Err(Error::Usage(
@@ -289,6 +354,12 @@ pub fn run_render(job: &RenderJob) -> Result<()> {
                 "-visualize_grid needs a grid: add -grid nx ny nz (or -grid auto)".into(),
             ));
         }
+        (None, _) if window.is_some() => {
+            let window = window.unwrap_or(Window::full(width, height));
+            let (frame, stats) =
+                pool.install(|| render_sampled_window(&scene, &tracer, (width, height), window, &sampling, &progress));
+            (frame, Vec::new(), stats)
+        }
         (None, _) if a.render_samples.is_some() => {
             pool.install(|| render_sampled_keeping(&scene, &tracer, (width, height), &sampling, &progress))
         }
@@ -321,8 +392,19 @@ pub fn run_render(job: &RenderJob) -> Result<()> {
         write_image(out, w, h, &image)?;
     }
 
+    // A window's images are the window's pixels.
+    let (frame_size, (width, height)) = ((width, height), (frame.width, frame.height));
     if let Some(out) = &a.output {
         write_image(out, width, height, &frame.colors())?;
+        if let (Some(window), Some(_)) = (window, a.tile) {
+            let record = TileRecord {
+                frame: frame_size,
+                window,
+                digest: job.digest()?,
+                stats,
+            };
+            crate::image::write_atomically(&tile_record_path(out), record.to_text().as_bytes())?;
+        }
     }
     if let Some((t0, t1, out)) = &a.depth {
         write_image(out, width, height, &frame.depth_image(*t0, *t1))?;

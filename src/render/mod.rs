@@ -149,6 +149,72 @@ pub struct Frame {
 /// Side of the square tiles the image is cut into for threads.
 pub const TILE: u32 = 16;
 
+/// A rectangle of a frame's pixels: columns `x0..x1` and rows `y0..y1`
+/// counted from the top (a crop window, or a farm's tile of the frame).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Window {
+    pub x0: u32,
+    pub x1: u32,
+    pub y0: u32,
+    pub y1: u32,
+}
+
+impl Window {
+    pub fn full(width: u32, height: u32) -> Window {
+        Window {
+            x0: 0,
+            x1: width,
+            y0: 0,
+            y1: height,
+        }
+    }
+
+    pub fn width(&self) -> u32 {
+        self.x1 - self.x0
+    }
+
+    pub fn height(&self) -> u32 {
+        self.y1 - self.y0
+    }
+
+    pub fn contains(&self, x: u32, row: u32) -> bool {
+        (self.x0..self.x1).contains(&x) && (self.y0..self.y1).contains(&row)
+    }
+
+    /// Grown by `margin` pixels on every side, within a frame of `size`.
+    pub fn grown(&self, margin: u32, (width, height): (u32, u32)) -> Window {
+        Window {
+            x0: self.x0.saturating_sub(margin),
+            x1: (self.x1 + margin).min(width),
+            y0: self.y0.saturating_sub(margin),
+            y1: (self.y1 + margin).min(height),
+        }
+    }
+
+    /// Tile `index` of `count` of a frame: bands of whole rows, as even as
+    /// the rows allow, from the top.
+    pub fn tile(index: u32, count: u32, (width, height): (u32, u32)) -> Window {
+        let row = |k: u32| (height as u64 * k as u64 / count as u64) as u32;
+        Window {
+            x0: 0,
+            x1: width,
+            y0: row(index),
+            y1: row(index + 1),
+        }
+    }
+
+    /// The items of `from` (laid out over `outer`, `per_pixel` to a pixel)
+    /// that fall in this window, in its order.
+    pub fn cut<T: Clone>(&self, outer: &Window, per_pixel: usize, from: &[T]) -> Vec<T> {
+        let mut out = Vec::with_capacity(self.width() as usize * self.height() as usize * per_pixel);
+        for row in self.y0..self.y1 {
+            let start = ((row - outer.y0) * outer.width() + self.x0 - outer.x0) as usize * per_pixel;
+            out.extend_from_slice(&from[start..start + self.width() as usize * per_pixel]);
+        }
+        out
+    }
+}
+
 /// Image-plane coordinates of the centre of pixel `(i, j)`, `j` counted from
 /// the bottom row, where the larger image side spans [-0.5, 0.5].
 pub fn pixel_to_plane(i: u32, j: u32, width: u32, height: u32) -> (f32, f32) {
@@ -198,14 +264,40 @@ where
     T: Clone + Send + Sync,
     F: Fn(u32, u32, u32, &mut RayStats, &mut Vec<T>) + Sync,
 {
+    render_window_tiles(
+        (width, height),
+        Window::full(width, height),
+        per_pixel,
+        blank,
+        progress,
+        run,
+    )
+}
+
+/// [`render_tiles`] over the pixels of `window` of a frame of `size` only;
+/// `run` is given the frame's coordinates, and the items come back in the
+/// window's order.
+fn render_window_tiles<T, F>(
+    (_, height): (u32, u32),
+    window: Window,
+    per_pixel: usize,
+    blank: T,
+    progress: &Progress,
+    run: F,
+) -> (Vec<T>, RayStats)
+where
+    T: Clone + Send + Sync,
+    F: Fn(u32, u32, u32, &mut RayStats, &mut Vec<T>) + Sync,
+{
+    let (width, window_height) = (window.width(), window.height());
     let tiles_x = width.div_ceil(TILE);
-    let tiles_y = height.div_ceil(TILE);
+    let tiles_y = window_height.div_ceil(TILE);
     let results: Vec<(Vec<T>, RayStats)> = (0..tiles_x * tiles_y)
         .into_par_iter()
         .map(|tile| {
             let (tx, ty) = (tile % tiles_x, tile / tiles_x);
-            let (x0, y0) = (tx * TILE, ty * TILE);
-            let (x1, y1) = ((x0 + TILE).min(width), (y0 + TILE).min(height));
+            let (x0, y0) = (window.x0 + tx * TILE, window.y0 + ty * TILE);
+            let (x1, y1) = ((x0 + TILE).min(window.x1), (y0 + TILE).min(window.y1));
             let mut stats = RayStats::default();
             let items = ((x1 - x0) * (y1 - y0)) as usize * per_pixel;
             let mut out = Vec::with_capacity(items);
@@ -223,7 +315,7 @@ where
         .collect();
     progress.finish();
 
-    let mut items = vec![blank; width as usize * height as usize * per_pixel];
+    let mut items = vec![blank; width as usize * window_height as usize * per_pixel];
     let mut total = RayStats::default();
     for (tile, (out, stats)) in results.into_iter().enumerate() {
         let tile = tile as u32;
@@ -294,7 +386,23 @@ pub fn render_sampled(
     sampling: &Sampling,
     progress: &Progress,
 ) -> (Frame, RayStats) {
-    let (frame, _, stats) = sample_frame(scene, tracer, size, sampling, progress, false);
+    let (frame, _, stats) = sample_frame(scene, tracer, size, None, sampling, progress, false);
+    (frame, stats)
+}
+
+/// The pixels of `window` of [`render_sampled`]'s frame, bit for bit, and
+/// the statistics of their rays alone. The pixels a filter reaches around
+/// the window are traced too, for their samples, but not counted; so
+/// windows that cover a frame once give its picture and its statistics.
+pub fn render_sampled_window(
+    scene: &Scene,
+    tracer: &Tracer,
+    size: (u32, u32),
+    window: Window,
+    sampling: &Sampling,
+    progress: &Progress,
+) -> (Frame, RayStats) {
+    let (frame, _, stats) = sample_frame(scene, tracer, size, Some(window), sampling, progress, false);
     (frame, stats)
 }
 
@@ -307,18 +415,19 @@ pub fn render_sampled_keeping(
     sampling: &Sampling,
     progress: &Progress,
 ) -> (Frame, Vec<SubSample>, RayStats) {
-    sample_frame(scene, tracer, size, sampling, progress, true)
+    sample_frame(scene, tracer, size, None, sampling, progress, true)
 }
 
 fn sample_frame(
     scene: &Scene,
     tracer: &Tracer,
     (width, height): (u32, u32),
+    window: Option<Window>,
     sampling: &Sampling,
     progress: &Progress,
     keep: bool,
 ) -> (Frame, Vec<SubSample>, RayStats) {
-    if sampling.sampler == Sampler::Center && sampling.filter.is_none() && sampling.seed == 0 {
+    if window.is_none() && sampling.sampler == Sampler::Center && sampling.filter.is_none() && sampling.seed == 0 {
         let (frame, stats) = render(scene, tracer, width, height, progress);
         let subs = if keep { frame.centre_samples() } else { Vec::new() };
         return (frame, subs, stats);
@@ -333,22 +442,37 @@ fn sample_frame(
         sample: Sample::MISS,
     };
     let trace_pixel = pixel_tracer(scene, tracer, (width, height), sampling);
-    let (subs, stats) = render_tiles(width, height, per_pixel, blank, progress, |i0, i1, j, stats, out| {
-        let mut own = Vec::with_capacity(n);
-        for i in i0..i1 {
-            own.clear();
-            trace_pixel(i, j, stats, &mut own);
-            if hold {
-                out.extend_from_slice(&own);
-            } else {
-                let mut first = own[0];
-                first.sample.color = sampling::own_mean(&own);
-                out.push(first);
+    let window = window.unwrap_or(Window::full(width, height));
+    // The pixels whose samples the filter reaches from inside the window.
+    let margin = sampling.filter.map_or(0, |f| f.support());
+    let traced = window.grown(margin, (width, height));
+    let (subs, stats) = render_window_tiles(
+        (width, height),
+        traced,
+        per_pixel,
+        blank,
+        progress,
+        |i0, i1, j, stats, out| {
+            let mut own = Vec::with_capacity(n);
+            let mut uncounted = RayStats::default();
+            for i in i0..i1 {
+                own.clear();
+                let counted = window.contains(i, height - 1 - j);
+                trace_pixel(i, j, if counted { &mut *stats } else { &mut uncounted }, &mut own);
+                if hold {
+                    out.extend_from_slice(&own);
+                } else {
+                    let mut first = own[0];
+                    first.sample.color = sampling::own_mean(&own);
+                    out.push(first);
+                }
             }
-        }
-    });
-    let samples = if hold {
-        let colors = sampling::reconstruct(width, height, n, &subs, sampling.filter);
+        },
+    );
+    // The filter's sums run over the traced pixels as over a frame: within
+    // the window they reach the same neighbours in the same order.
+    let samples: Vec<Sample> = if hold {
+        let colors = sampling::reconstruct(traced.width(), traced.height(), n, &subs, sampling.filter);
         colors
             .into_iter()
             .zip(subs.chunks(n))
@@ -357,7 +481,12 @@ fn sample_frame(
     } else {
         subs.iter().map(|s| s.sample).collect()
     };
-    let subs = if keep { subs } else { Vec::new() };
+    let (samples, subs) = match (traced == window, keep) {
+        (true, _) => (samples, if keep { subs } else { Vec::new() }),
+        (false, true) => (window.cut(&traced, 1, &samples), window.cut(&traced, per_pixel, &subs)),
+        (false, false) => (window.cut(&traced, 1, &samples), Vec::new()),
+    };
+    let (width, height) = (window.width(), window.height());
     (Frame { width, height, samples }, subs, stats)
 }
 

@@ -338,7 +338,7 @@ impl Piece {
                 self.relative_to_piece(i as i64)
             });
         }
-        if first || back > BIAS as u64 {
+        if first {
             return Err((
                 column,
                 format!("{what} index {index} reaches before the first {what} ({count} defined so far)"),
@@ -351,7 +351,10 @@ impl Piece {
             line,
             column: column as u32,
         });
-        Ok(self.relative_to_piece(count as i64 - back as i64))
+        // Past the encoding's reach (2^30 items back) the index is taken
+        // as out of range at the join: no file split into pieces holds
+        // that many vertices before one piece.
+        Ok(self.relative_to_piece((count as i64 - back as i64).max(-BIAS)))
     }
 
     /// An index from 1 to [`LARGEST_INDEX`], from 0 on, noting the largest.
@@ -393,7 +396,8 @@ fn join(pieces: Vec<Piece>, path: &Path) -> Result<Mesh> {
             } else {
                 normal_base
             };
-            r.index.unsigned_abs() > base + r.local
+            let back = r.index.unsigned_abs();
+            back > base + r.local || back > BIAS as u64 + r.local
         });
         let reach = reach.map(|r| {
             let what = r.list.name();
@@ -894,6 +898,24 @@ mod tests {
         assert_eq!(
             whole,
             "t.obj:2:3: vertex index -1 reaches before the first vertex (0 defined so far)"
+        );
+        for pieces in 2..5 {
+            let split = parse_obj_in_pieces(text, Path::new("t.obj"), pieces)
+                .unwrap_err()
+                .to_string();
+            assert_eq!(split, whole, "{pieces} pieces");
+        }
+    }
+
+    #[test]
+    fn a_reach_of_any_length_counts_the_vertices_of_earlier_pieces() {
+        // Found by the mesh fuzz target: an index further back than the
+        // relative encoding holds was reported with the piece's own count.
+        let text = "v 0 0 0\nf 1 1 1\nf 3 6 -11111111111111111\n";
+        let whole = parse(text).unwrap_err().to_string();
+        assert_eq!(
+            whole,
+            "t.obj:3:7: vertex index -11111111111111111 reaches before the first vertex (1 defined so far)"
         );
         for pieces in 2..5 {
             let split = parse_obj_in_pieces(text, Path::new("t.obj"), pieces)
