@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # One large render whole against the same frame as 4 tiles run by
 # openjd-cli through jobs/gridtrace-tiles.yaml (tasks one after another on
-# this one machine, each on every core), and the merge's own time and
+# one machine, each on every core), and the merge's own time and
 # peak memory: the 40k bunny on a floor under a QuadLight, 2048x2048,
 # 16 jittered samples per pixel with a Gaussian filter, BVH.
 #

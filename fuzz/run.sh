@@ -41,9 +41,13 @@ if [ "$jobs" -gt 1 ]; then parallel=(-fork="$jobs"); fi
 "$bin" -max_total_time="$seconds" -max_len=65536 -timeout=10 -rss_limit_mb=2048 "${parallel[@]}" \
     -artifact_prefix="artifacts/$target/" \
     -print_final_stats=1 "found/$target" "corpus/$target" "$seeds" 2>&1 | tee "fuzz-$target.log" | tail -20
-# Keep only what adds coverage, and none of the course's own files.
+# Keep only what adds coverage, and none of the course's own files: the
+# minimised merge replaces the corpus.
+rm -rf "merged/$target"
 mkdir -p "merged/$target"
 "$bin" -merge=1 "merged/$target" "corpus/$target" "found/$target" "$seeds" 2>/dev/null >/dev/null
+rm -rf "corpus/$target"
+mkdir -p "corpus/$target"
 for f in "merged/$target"/*; do
     if ! cmp -s "$f" <(cat /dev/null) && ! find "$seeds" -type f -exec cmp -s "$f" {} \; -print -quit | grep -q .; then
         cp "$f" "corpus/$target/"

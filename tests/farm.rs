@@ -1,5 +1,5 @@
 //! The Open Job Description template renders a frame as tiles and merges
-//! them, run by openjd-cli on this machine: the frame is the whole
+//! them, run locally by openjd-cli: the frame is the whole
 //! render's bytes.
 
 mod common;
