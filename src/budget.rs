@@ -40,15 +40,21 @@ pub fn default_limit() -> u64 {
 /// Refuses, before it is made, an allocation of `bytes` that would pass
 /// the budget; `what` names it ("a 65535x65535 image").
 pub fn check(what: impl FnOnce() -> String, bytes: u64) -> Result<()> {
-    let limit = limit();
+    check_against(what, bytes, limit())
+}
+
+fn check_against(what: impl FnOnce() -> String, bytes: u64, limit: u64) -> Result<()> {
     if bytes <= limit {
         return Ok(());
     }
+    let (mut need, mut have) = (size_text(bytes), size_text(limit));
+    if need == have {
+        // Rounded alike: the bytes say which is larger.
+        (need, have) = (format!("{bytes} bytes"), format!("{limit} bytes"));
+    }
     Err(Error::Invalid(format!(
-        "{} would need {} of memory, more than the budget of {} (-max_memory raises it)",
-        what(),
-        size_text(bytes),
-        size_text(limit)
+        "{} would need {need} of memory, more than the budget of {have} (-max_memory raises it)",
+        what()
     )))
 }
 
@@ -99,5 +105,10 @@ mod tests {
         assert_eq!(size_text(137_438_953_472), "137 GB");
         assert_eq!(size_text(3_200_000), "3.2 MB");
         assert!(default_limit() >= 1 << 20);
+        let e = check_against(|| "x".into(), 1_000_400, 1_000_000)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("1000400 bytes") && e.contains("1000000 bytes"), "{e}");
+        assert!(check_against(|| "x".into(), 1_000_000, 1_000_000).is_ok());
     }
 }
