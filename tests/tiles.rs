@@ -136,6 +136,9 @@ fn merge_rebuilds_the_frame_and_refuses_bad_sets() {
     }
     let o = gridtrace(&["-input", scene, "-tile", "3/3", "-output", "x.tga"], &dir);
     assert_eq!(o.status.code(), Some(2));
+    let o = gridtrace(&["-input", scene, "-tile", "0/3", "-output", "x.exr"], &dir);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("OpenEXR tiles"));
     let o = gridtrace(
         &["-input", scene, "-crop", "0", "300", "0", "10", "-output", "x.tga"],
         &dir,

@@ -126,6 +126,15 @@ impl RenderJob {
                         "-tile writes a record beside its image: give -output a file".into(),
                     ));
                 }
+                if let Some(out) = &a.output
+                    && crate::image::ImageFormat::from_path(out)? == crate::image::ImageFormat::Exr
+                {
+                    return Err(Error::Usage(
+                        "-tile writes a TGA, PNG or PPM image with a .tile record beside it; OpenEXR tiles with a \
+                         data window are not written"
+                            .into(),
+                    ));
+                }
                 Window::tile(index, count, (width, height))
             }
             (None, None) => return Ok(None),
