@@ -8,7 +8,7 @@
 //! frame and prints the summed statistics.
 
 use crate::error::{Error, Result};
-use crate::image::{read_rgb8, write_image};
+use crate::image::{from_byte, read_rgb8, write_image};
 use crate::render::Window;
 use crate::stats::RayStats;
 use glam::Vec3;
@@ -192,9 +192,7 @@ pub fn merge_tiles(tiles: &[PathBuf]) -> Result<((u32, u32), Vec<Vec3>, RayStats
                 }
                 owner[at] = Some(k);
                 let c = &rgb[(((row - win.y0) * w + x - win.x0) * 3) as usize..][..3];
-                // Back to the colour the 8-bit writers turn into these bytes.
-                pixels[at] =
-                    Vec3::new(c[0] as f32, c[1] as f32, c[2] as f32) * (1.0 / 255.0) + Vec3::splat(0.5 / 255.0);
+                pixels[at] = Vec3::new(from_byte(c[0]), from_byte(c[1]), from_byte(c[2]));
             }
         }
         stats.merge(&r.stats);

@@ -79,11 +79,7 @@ pub fn heatmap(width: u32, height: u32, values: &[f64], title: &str) -> (u32, u3
         let half = (label.len() as u32 * (GLYPH_WIDTH + 1)) / 2;
         draw_text(&mut rgb, canvas_w, x.saturating_sub(half), bar_y + 12, &label, grey);
     }
-    let pixels = rgb
-        .chunks(3)
-        .map(|c| Vec3::new(c[0] as f32, c[1] as f32, c[2] as f32) * (1.0 / 255.0) + Vec3::splat(0.5 / 255.0))
-        .collect();
-    (canvas_w, canvas_h, pixels)
+    (canvas_w, canvas_h, super::from_rgb8(&rgb))
 }
 
 /// A tick's value as people write it: `0`, `250`, `1.5`, `20k`, `2M`.

@@ -116,6 +116,20 @@ pub fn to_rgb8(pixels: &[Vec3]) -> Vec<u8> {
         .collect()
 }
 
+/// The colour that [`to_byte`] turns back into the byte `v`: the middle of
+/// its interval, so an 8-bit picture (a tile, a legend) passes through the
+/// float writers unchanged.
+pub fn from_byte(v: u8) -> f32 {
+    (v as f32 + 0.5) / 255.0
+}
+
+/// [`from_byte`] for each pixel of RGB bytes.
+pub fn from_rgb8(rgb: &[u8]) -> Vec<Vec3> {
+    rgb.chunks(3)
+        .map(|c| Vec3::new(from_byte(c[0]), from_byte(c[1]), from_byte(c[2])))
+        .collect()
+}
+
 /// Encodes the image in memory in the given format.
 pub fn encode(format: ImageFormat, width: u32, height: u32, pixels: &[Vec3]) -> Result<Vec<u8>> {
     assert_eq!(pixels.len(), width as usize * height as usize);

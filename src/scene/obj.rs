@@ -889,40 +889,35 @@ mod tests {
         }
     }
 
-    #[test]
-    fn a_failing_reach_comes_before_a_later_error_on_its_line() {
-        // Found by the mesh fuzz target: the face is too short, but its
-        // first corner already reached before the first vertex.
-        let text = "f 6 7 1\nf -1 -1\nv6";
-        let whole = parse(text).unwrap_err().to_string();
-        assert_eq!(
-            whole,
-            "t.obj:2:3: vertex index -1 reaches before the first vertex (0 defined so far)"
-        );
+    /// `text` fails with `expected` read whole and read in 2 to 4 pieces.
+    fn same_error_whole_and_split(text: &str, expected: &str) {
+        assert_eq!(parse(text).unwrap_err().to_string(), expected);
         for pieces in 2..5 {
             let split = parse_obj_in_pieces(text, Path::new("t.obj"), pieces)
                 .unwrap_err()
                 .to_string();
-            assert_eq!(split, whole, "{pieces} pieces");
+            assert_eq!(split, expected, "{pieces} pieces");
         }
+    }
+
+    #[test]
+    fn a_failing_reach_comes_before_a_later_error_on_its_line() {
+        // Found by the mesh fuzz target: the face is too short, but its
+        // first corner already reached before the first vertex.
+        same_error_whole_and_split(
+            "f 6 7 1\nf -1 -1\nv6",
+            "t.obj:2:3: vertex index -1 reaches before the first vertex (0 defined so far)",
+        );
     }
 
     #[test]
     fn a_reach_of_any_length_counts_the_vertices_of_earlier_pieces() {
         // Found by the mesh fuzz target: an index further back than the
         // relative encoding holds was reported with the piece's own count.
-        let text = "v 0 0 0\nf 1 1 1\nf 3 6 -11111111111111111\n";
-        let whole = parse(text).unwrap_err().to_string();
-        assert_eq!(
-            whole,
-            "t.obj:3:7: vertex index -11111111111111111 reaches before the first vertex (1 defined so far)"
+        same_error_whole_and_split(
+            "v 0 0 0\nf 1 1 1\nf 3 6 -11111111111111111\n",
+            "t.obj:3:7: vertex index -11111111111111111 reaches before the first vertex (1 defined so far)",
         );
-        for pieces in 2..5 {
-            let split = parse_obj_in_pieces(text, Path::new("t.obj"), pieces)
-                .unwrap_err()
-                .to_string();
-            assert_eq!(split, whole, "{pieces} pieces");
-        }
     }
 
     #[test]

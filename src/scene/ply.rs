@@ -354,21 +354,20 @@ pub fn parse_ply(bytes: &[u8], path: &Path) -> Result<Mesh> {
         if is_face && list_slot.is_none() {
             return Err(Error::file(path, "the face element has no vertex_indices list"));
         }
+        // Binary bodies first take a fast path for the common layouts; the
+        // general reader goes on from the first record it does not take.
+        let mut from = 0;
         if let Body::Binary { bytes, at, big } = &mut body {
-            let fields = std::array::from_fn(|w| xyz.iter().chain(&nxyz).nth(w).copied().flatten());
-            let done = if is_vertex {
-                binary_vertices(bytes, at, *big, element, fields, (&mut positions, &mut normals), path)?
+            if is_vertex {
+                let fields = std::array::from_fn(|w| xyz.iter().chain(&nxyz).nth(w).copied().flatten());
+                if binary_vertices(bytes, at, *big, element, fields, (&mut positions, &mut normals), path)? {
+                    continue;
+                }
             } else if is_face && element.properties.len() == 1 {
-                binary_faces(bytes, at, *big, element, vertex_count, &mut triangles, path)?;
-                true
-            } else {
-                false
-            };
-            if done {
-                continue;
+                from = binary_triangles(bytes, at, *big, element, vertex_count, &mut triangles);
             }
         }
-        for _ in 0..element.count {
+        for _ in from..element.count {
             let mut values = [0f64; 6];
             for (k, p) in element.properties.iter().enumerate() {
                 if let Some(count_type) = p.list {
@@ -508,23 +507,21 @@ fn binary_vertices(
     Ok(true)
 }
 
-/// A binary face element of one property, its vertex index list, read
-/// with the general reader's checks and messages but none of its
-/// dispatch.
-fn binary_faces(
+/// The leading faces of a binary face element of one property, its vertex
+/// index list, that are triangles in the common layout (a uchar count of
+/// 3, 32-bit indices in range), decoded as integers without the general
+/// reader's dispatch. Returns how many it read; the general reader takes
+/// the rest, with its checks and messages.
+fn binary_triangles(
     bytes: &[u8],
     at: &mut usize,
     big: bool,
     element: &Element,
     vertex_count: u64,
     triangles: &mut Vec<[u32; 3]>,
-    path: &Path,
-) -> Result<()> {
+) -> u64 {
     let list = &element.properties[0];
     let count_type = list.list.unwrap_or(list.value);
-    // The common layout, a uchar count of 3 and 32-bit indices, decoded as
-    // integers; from the first face of any other shape on, faces go the
-    // general way.
     let mut done = 0;
     if count_type == Scalar::U8 && matches!(list.value, Scalar::I32 | Scalar::U32) {
         let signed = list.value == Scalar::I32;
@@ -549,62 +546,7 @@ fn binary_faces(
             done += 1;
         }
     }
-    binary_faces_from(bytes, at, big, element, (done, vertex_count), triangles, path)
-}
-
-/// The faces of [`binary_faces`] from face `from` on, each checked and
-/// located one number at a time.
-fn binary_faces_from(
-    bytes: &[u8],
-    at: &mut usize,
-    big: bool,
-    element: &Element,
-    (from, vertex_count): (u64, u64),
-    triangles: &mut Vec<[u32; 3]>,
-    path: &Path,
-) -> Result<()> {
-    let list = &element.properties[0];
-    let count_type = list.list.unwrap_or(list.value);
-    let read = |at: &mut usize, kind: Scalar| {
-        let Some(raw) = bytes.get(*at..*at + kind.size()) else {
-            return Err(Error::file(
-                path,
-                format!("byte {}: the file ends before its last element", *at),
-            ));
-        };
-        *at += kind.size();
-        Ok(decode(kind, raw, big))
-    };
-    let mut face = Vec::with_capacity(8);
-    for _ in from..element.count {
-        let place = Place::Byte(*at);
-        let n = read(at, count_type)?;
-        if !(0.0..=1e6).contains(&n) || n.fract() != 0.0 {
-            return Err(place.error(path, format!("expected a list length, found {n}")));
-        }
-        face.clear();
-        for _ in 0..n as usize {
-            let index_place = Place::Byte(*at);
-            let i = read(at, list.value)?;
-            if i < 0.0 || i.fract() != 0.0 || i >= vertex_count as f64 {
-                return Err(index_place.error(
-                    path,
-                    format!("face index {i} is out of range: the file has {vertex_count} vertices"),
-                ));
-            }
-            face.push(i as u32);
-        }
-        if face.len() < 3 {
-            return Err(place.error(
-                path,
-                format!("expected a face of at least 3 vertices, found {}", face.len()),
-            ));
-        }
-        for j in 1..face.len() - 1 {
-            triangles.push([face[0], face[j], face[j + 1]]);
-        }
-    }
-    Ok(())
+    done
 }
 
 /// Writes a mesh as PLY (used by the tests to make PLY twins of OBJ
