@@ -115,7 +115,7 @@ pub fn render_all(data: &[u8]) {
     let reference_hits = hits(&accel::Linear);
     let reference = picture(&accel::Linear);
     assert!(reference.iter().all(|c| !c.is_nan()), "a NaN pixel");
-    for kind in [AccelKind::Grid, AccelKind::Nested, AccelKind::Bvh] {
+    for kind in [AccelKind::Grid, AccelKind::Nested, AccelKind::Octree, AccelKind::Bvh] {
         let Ok(built) = accel::build(&scene.world, kind, &BuildOptions::default()) else {
             continue;
         };

@@ -188,6 +188,8 @@ pub struct StructureFigures {
     pub grid_references: usize,
     pub child_grids: usize,
     pub bvh_nodes: usize,
+    pub octree_nodes: usize,
+    pub octree_depth: u32,
     pub bytes: usize,
 }
 
@@ -252,6 +254,8 @@ pub fn stats_record(
                 ("grid_references", Json::Int(structure.grid_references as u64)),
                 ("child_grids", Json::Int(structure.child_grids as u64)),
                 ("bvh_nodes", Json::Int(structure.bvh_nodes as u64)),
+                ("octree_nodes", Json::Int(structure.octree_nodes as u64)),
+                ("octree_depth", Json::Int(structure.octree_depth as u64)),
                 ("bytes", Json::Int(structure.bytes as u64)),
             ]),
         ),

@@ -34,6 +34,7 @@ fn pixel_costs_sum_to_the_statistics_for_every_structure() {
             (AccelKind::Linear, BuildOptions::default()),
             (AccelKind::Grid, grid.clone()),
             (AccelKind::Nested, BuildOptions::default()),
+            (AccelKind::Octree, BuildOptions::default()),
             (AccelKind::Bvh, BuildOptions::default()),
         ] {
             let built = accel::build(&scene.world, kind, &options_for).unwrap();

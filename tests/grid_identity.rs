@@ -273,6 +273,7 @@ fn variants(cells: [u32; 3], eager: bool) -> Vec<(AccelKind, BuildOptions)> {
             ..eager_at
         },
     ));
+    v.push((AccelKind::Octree, BuildOptions::default()));
     for kernel in Bvh::kernels() {
         v.push((
             AccelKind::Bvh,
@@ -607,6 +608,7 @@ fn command_line_structures_render_the_brute_force_picture() {
         ("nested-sized", &["-accel", "nested", "-grid", "3", "3", "3"][..], true),
         ("mailbox", &["-grid", "auto", "-mailbox"][..], true),
         ("packed", &["-grid", "7", "5", "9"][..], true),
+        ("octree", &["-accel", "octree"][..], false),
         ("bvh", &["-accel", "bvh"][..], false),
     ] {
         let (img, stats) = render(name, extra);

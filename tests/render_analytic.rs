@@ -275,7 +275,7 @@ fn quad_light_matches_the_integral_and_every_structure() {
     }
     let colors = frame.colors();
     assert_eq!(frame_of(&Linear, 3).colors(), colors, "thread count");
-    for kind in [AccelKind::Grid, AccelKind::Nested, AccelKind::Bvh] {
+    for kind in [AccelKind::Grid, AccelKind::Nested, AccelKind::Octree, AccelKind::Bvh] {
         let built = accel::build(&s.world, kind, &BuildOptions::default()).unwrap();
         assert_eq!(frame_of(built.accel(), 2).colors(), colors, "{kind:?}");
     }

@@ -90,6 +90,7 @@ fn records_validate_against_the_schema_for_every_structure() {
         ("linear", vec!["-accel", "linear"]),
         ("grid", vec!["-grid", "10", "10", "10"]),
         ("nested", vec!["-accel", "nested"]),
+        ("octree", vec!["-accel", "octree"]),
         ("bvh", vec!["-accel", "bvh", "-jittered_samples", "4"]),
     ] {
         let mut args = vec![
@@ -125,6 +126,15 @@ fn records_validate_against_the_schema_for_every_structure() {
         assert!((seconds["first_pixel"].as_f64().unwrap() - sum).abs() < 1e-6, "{name}");
         if name == "grid" {
             assert_eq!(record["structure"]["grid_cells"], serde_json::json!([10, 10, 10]));
+        }
+        let octree_nodes = record["structure"]["octree_nodes"].as_u64().unwrap();
+        assert_eq!(
+            octree_nodes > 1,
+            name == "octree",
+            "{name}: {octree_nodes} octree nodes"
+        );
+        if name == "octree" {
+            assert!(record["structure"]["octree_depth"].as_u64().unwrap() >= 2);
         }
     }
 }

@@ -31,7 +31,13 @@ fn tiles_put_together_are_the_whole_render() {
         },
         Sampling::ONE,
     ] {
-        for kind in [AccelKind::Linear, AccelKind::Grid, AccelKind::Nested, AccelKind::Bvh] {
+        for kind in [
+            AccelKind::Linear,
+            AccelKind::Grid,
+            AccelKind::Nested,
+            AccelKind::Octree,
+            AccelKind::Bvh,
+        ] {
             let built = accel::build(&scene.world, kind, &BuildOptions::default()).unwrap();
             let tracer = Tracer::new(&scene, built.accel(), options);
             let (whole, whole_stats) = render_sampled(&scene, &tracer, size, &sampling, &progress);

@@ -12,6 +12,7 @@ pub mod bvh;
 pub mod grid;
 pub mod kernel;
 mod linear;
+pub mod octree;
 pub mod simd;
 mod structure;
 
@@ -19,6 +20,7 @@ pub use bvh::Bvh;
 pub use grid::Grid;
 pub use kernel::Kernel;
 pub use linear::Linear;
+pub use octree::Octree;
 pub use structure::{AUTO_LINEAR_BELOW, AccelKind, BuildOptions, Structure, auto_kind, build, parse_kernel};
 
 use crate::geometry::Ray;

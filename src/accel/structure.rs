@@ -4,7 +4,8 @@
 //! tests all build through it.
 
 use super::grid::{GridSpec, NestPolicy};
-use super::{Accelerator, Bvh, Grid, Kernel, Linear};
+use super::octree::OctreeShape;
+use super::{Accelerator, Bvh, Grid, Kernel, Linear, Octree};
 use crate::error::{Error, Result};
 use crate::world::World;
 
@@ -16,6 +17,8 @@ pub enum AccelKind {
     /// The grid with child grids in crowded cells.
     Nested,
     Bvh,
+    /// An adaptive octree, walked front to back.
+    Octree,
     /// Chosen from the scene by [`auto_kind`].
     Auto,
 }
@@ -28,9 +31,10 @@ impl std::str::FromStr for AccelKind {
             "grid" => Ok(AccelKind::Grid),
             "nested" => Ok(AccelKind::Nested),
             "bvh" => Ok(AccelKind::Bvh),
+            "octree" => Ok(AccelKind::Octree),
             "auto" => Ok(AccelKind::Auto),
             _ => Err(format!(
-                "unknown accelerator `{s}`: use linear, grid, nested, bvh or auto"
+                "unknown accelerator `{s}`: use linear, grid, nested, octree, bvh or auto"
             )),
         }
     }
@@ -62,6 +66,8 @@ pub struct BuildOptions {
     pub mailbox: bool,
     /// The copy of the walks to run; `None`: the fastest this CPU runs.
     pub kernel: Option<Kernel>,
+    /// An octree's leaf size and depth; `None`: [`OctreeShape::for_primitives`].
+    pub octree: Option<OctreeShape>,
 }
 
 impl Default for BuildOptions {
@@ -71,16 +77,17 @@ impl Default for BuildOptions {
             nesting: None,
             mailbox: false,
             kernel: None,
+            octree: None,
         }
     }
 }
 
 impl AccelKind {
     /// The copies of the walks this CPU runs for the kind, fastest first
-    /// (none for brute force, which has one).
+    /// (none for brute force and the octree, which have one).
     pub fn kernels(self) -> Vec<Kernel> {
         match self {
-            AccelKind::Linear => Vec::new(),
+            AccelKind::Linear | AccelKind::Octree => Vec::new(),
             AccelKind::Grid | AccelKind::Nested => Grid::kernels(),
             AccelKind::Bvh | AccelKind::Auto => Bvh::kernels(),
         }
@@ -93,6 +100,7 @@ impl AccelKind {
             AccelKind::Grid => "grid",
             AccelKind::Nested => "nested",
             AccelKind::Bvh => "bvh",
+            AccelKind::Octree => "octree",
             AccelKind::Auto => "auto",
         }
     }
@@ -105,6 +113,7 @@ enum Built {
     Linear(Linear),
     Grid(Grid),
     Bvh(Bvh),
+    Octree(Octree),
 }
 
 /// What [`build`] returns: the structure and what it is.
@@ -119,12 +128,20 @@ impl Structure {
             Built::Linear(a) => a,
             Built::Grid(a) => a,
             Built::Bvh(a) => a,
+            Built::Octree(a) => a,
         }
     }
 
     pub fn grid(&self) -> Option<&Grid> {
         match &self.built {
             Built::Grid(g) => Some(g),
+            _ => None,
+        }
+    }
+
+    pub fn octree(&self) -> Option<&Octree> {
+        match &self.built {
+            Built::Octree(o) => Some(o),
             _ => None,
         }
     }
@@ -150,7 +167,7 @@ impl Structure {
     /// The copy of the walks that runs; `None` for brute force.
     pub fn kernel(&self) -> Option<Kernel> {
         match &self.built {
-            Built::Linear(_) => None,
+            Built::Linear(_) | Built::Octree(_) => None,
             Built::Grid(g) => Some(g.kernel()),
             Built::Bvh(b) => Some(b.kernel()),
         }
@@ -162,6 +179,7 @@ impl Structure {
             Built::Linear(_) => 0,
             Built::Grid(g) => g.memory_bytes(),
             Built::Bvh(b) => b.memory_bytes(),
+            Built::Octree(o) => o.memory_bytes(),
         }
     }
 }
@@ -206,6 +224,10 @@ pub fn build(world: &World, kind: AccelKind, options: &BuildOptions) -> Result<S
     }
     let built = match kind {
         AccelKind::Linear | AccelKind::Auto => Built::Linear(Linear),
+        AccelKind::Octree => Built::Octree(match options.octree {
+            Some(shape) => Octree::build_shaped(world, shape),
+            None => Octree::build(world),
+        }),
         AccelKind::Bvh => Built::Bvh(match options.kernel {
             Some(k) => Bvh::build_for(world, k),
             None => Bvh::build(world),
@@ -248,7 +270,13 @@ mod tests {
             .collect();
         let reference = crate::accel::test_hit_bits(&Linear, &world, &rays);
         assert!(reference.iter().flatten().count() > 10, "the rays hit something");
-        for kind in [AccelKind::Linear, AccelKind::Grid, AccelKind::Nested, AccelKind::Bvh] {
+        for kind in [
+            AccelKind::Linear,
+            AccelKind::Grid,
+            AccelKind::Nested,
+            AccelKind::Octree,
+            AccelKind::Bvh,
+        ] {
             let runs = kind.kernels();
             for kernel in Kernel::ALL {
                 let options = BuildOptions {

@@ -63,9 +63,9 @@ pub const FLAGS: &[FlagSpec] = &[
     ),
     flag(
         "accel",
-        "linear|grid|nested|bvh|auto",
+        "linear|grid|nested|octree|bvh|auto",
         "the structure for every ray: linear (brute force, the default), grid (the default with -grid), \
-         nested (child grids in crowded cells), bvh, auto (linear below 8 primitives, else bvh)",
+         nested (child grids in crowded cells), octree (adaptive, walked front to back), bvh, auto (linear below 8 primitives, else bvh)",
     ),
     flag("visualize_grid", "", "render the grid's occupied cells as opaque cubes"),
     flag("visualize_grid_count", "", "the same, coloured by primitives per cell"),
@@ -391,7 +391,7 @@ pub fn parse_render_args(words: &[String]) -> Result<RenderArgs> {
             "mailbox" => a.mailbox = true,
             "no_mailbox" => a.mailbox = false,
             "accel" => {
-                let v = w.value("linear, grid, nested, bvh or auto")?;
+                let v = w.value("linear, grid, nested, octree, bvh or auto")?;
                 a.accel = Some(v.parse().map_err(|e: String| Error::Usage(format!("-accel: {e}")))?);
             }
             "random_samples" | "uniform_samples" | "jittered_samples" | "sobol_samples" => {

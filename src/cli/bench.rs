@@ -9,6 +9,7 @@
 
 use super::flags::{FlagReader, did_you_mean};
 use crate::accel::grid::GridSpec;
+use crate::accel::octree::OctreeShape;
 use crate::accel::{self, AccelKind, Accelerator, BuildOptions, Kernel, Structure, parse_kernel};
 use crate::error::{Error, Result};
 use crate::geometry::{Ray, Triangle};
@@ -82,11 +83,24 @@ struct BenchArgs {
     /// The copy of the BVH's or the grid's walks to time (`--kernel`),
     /// where not the one the CPU would pick.
     kernel: Option<Kernel>,
+    /// An octree's leaf size and depth limit (`--octree-leaf`,
+    /// `--octree-depth`), where not the measured rule's.
+    octree: (Option<usize>, Option<u32>),
 }
 
 /// `bench`'s flags, for suggestions.
 const KNOWN: &[&str] = &[
-    "obj", "rays", "accel", "grid", "query", "threads", "repeat", "pairs", "kernel",
+    "obj",
+    "rays",
+    "accel",
+    "grid",
+    "query",
+    "threads",
+    "repeat",
+    "pairs",
+    "kernel",
+    "octree_leaf",
+    "octree_depth",
 ];
 
 fn parse(words: &[String]) -> Result<BenchArgs> {
@@ -100,6 +114,7 @@ fn parse(words: &[String]) -> Result<BenchArgs> {
     let mut repeat = 5;
     let mut pairs = false;
     let mut kernel = None;
+    let mut octree = (None, None);
     let mut flags = FlagReader::new(words);
     while let Some((w, name)) = flags.next_word() {
         let mut value = |what: &str| flags.value(what).map(str::to_string);
@@ -108,7 +123,7 @@ fn parse(words: &[String]) -> Result<BenchArgs> {
             Some("rays") => rays = Some(PathBuf::from(value("a .rays file")?)),
             Some("accel") => {
                 accel = Some(
-                    value("linear, grid, nested or bvh")?
+                    value("linear, grid, nested, octree or bvh")?
                         .parse()
                         .map_err(|e: String| Error::Usage(format!("--accel: {e}")))?,
                 )
@@ -141,6 +156,8 @@ fn parse(words: &[String]) -> Result<BenchArgs> {
             Some("repeat") => repeat = flags.uint("a count", 1, 1000)? as usize,
             Some("pairs") => pairs = true,
             Some("kernel") => kernel = Some(value("a kernel name")?),
+            Some("octree_leaf") => octree.0 = Some(flags.uint("a primitive count", 1, 1 << 20)? as usize),
+            Some("octree_depth") => octree.1 = Some(flags.uint("a depth", 0, 20)?),
             _ => {
                 let hint = did_you_mean(name.as_deref().unwrap_or(w), KNOWN);
                 return Err(Error::Usage(format!("bench: unknown argument `{w}`{hint}")));
@@ -161,6 +178,7 @@ fn parse(words: &[String]) -> Result<BenchArgs> {
         repeat,
         pairs,
         kernel,
+        octree,
     })
 }
 
@@ -309,6 +327,16 @@ fn build(a: &BenchArgs, world: &World) -> Result<Structure> {
     let options = BuildOptions {
         grid: a.grid.map_or(GridSpec::Auto, GridSpec::Cells),
         kernel: a.kernel,
+        octree: match a.octree {
+            (None, None) => None,
+            (leaf, depth) => {
+                let rule = OctreeShape::for_primitives(world.triangles.len());
+                Some(OctreeShape {
+                    leaf_size: leaf.unwrap_or(rule.leaf_size),
+                    max_depth: depth.unwrap_or(rule.max_depth),
+                })
+            }
+        },
         ..BuildOptions::default()
     };
     accel::build(world, a.accel, &options)
@@ -381,7 +409,16 @@ pub fn run_bench(words: &[String]) -> Result<()> {
                 g.large_count(),
             )
         }
-        None => String::new(),
+        None => match built.octree() {
+            Some(o) => format!(
+                " nodes={} leaves={} depth={} references={}",
+                o.node_count(),
+                o.leaf_count(),
+                o.depth(),
+                o.reference_count()
+            ),
+            None => String::new(),
+        },
     };
     if let Some(k) = built.kernel() {
         cells += &format!(" kernel={k}");
