@@ -80,6 +80,36 @@ fn cost_image_has_its_legend_below_the_picture() {
         let luma = |c: &[u8]| c[0] as u32 * 3 + c[1] as u32 * 6 + c[2] as u32;
         assert!(luma(at(10)) * 3 < luma(at(280)), "{cost}: {:?} {:?}", at(10), at(280));
     }
+    // -visualize_grid_count: the same map and legend; the fullest cell
+    // is drawn in the map's colour for its count on the legend's scale.
+    let o = gridtrace(
+        &[
+            "-input",
+            scene.to_str().unwrap(),
+            "-size",
+            "300",
+            "200",
+            "-grid",
+            "8",
+            "8",
+            "8",
+            "-visualize_grid_count",
+            "-output",
+            "count.tga",
+        ],
+        &dir,
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let (w, h, rgb) = read_tga(&dir.join("count.tga"));
+    assert_eq!((w, h), (300, 240));
+    let bar_row = 200 + 3 + 7 + 3 + 4;
+    let at = |x: u32, y: u32| [0, 1, 2].map(|k| rgb[((y * 300 + x) * 3 + k) as usize]);
+    let viridis_dark = gridtrace::image::heatmap::viridis(0.0, 1.0);
+    assert!(at(8, bar_row).iter().zip(viridis_dark).all(|(a, b)| a.abs_diff(b) <= 1));
+    let picture = &rgb[..(300 * 200 * 3) as usize];
+    let greenish = picture.chunks(3).filter(|c| c[1] > c[0] && c[1] > c[2]).count();
+    assert!(greenish > 100, "cells in the map's middle colours: {greenish}");
+
     let o = gridtrace(
         &[
             "-input",

@@ -403,7 +403,13 @@ pub fn run_render(job: &RenderJob) -> Result<()> {
 
     // A window's images are the window's pixels.
     let (frame_size, (width, height)) = ((width, height), (frame.width, frame.height));
-    if let Some(out) = &a.output {
+    if let (Some(out), Some(GridLook::Count), Some(grid)) = (&a.output, visualize, built.grid()) {
+        // The cells on the cost images' map, with its legend below.
+        let rgb = crate::image::to_rgb8(&frame.colors());
+        let max = grid.max_cell_count() as f64;
+        let (w, h, pixels) = crate::image::heatmap::with_legend(width, height, &rgb, "primitives per cell", max);
+        write_image(out, w, h, &pixels)?;
+    } else if let Some(out) = &a.output {
         write_image(out, width, height, &frame.colors())?;
         if let (Some(window), Some(_)) = (window, a.tile) {
             let record = TileRecord {

@@ -45,14 +45,31 @@ pub fn viridis(value: f64, top: f64) -> [u8; 3] {
 /// 8-bit writers turn back into exactly these bytes.
 pub fn heatmap(width: u32, height: u32, values: &[f64], title: &str) -> (u32, u32, Vec<Vec3>) {
     let max = values.iter().copied().fold(0.0, f64::max);
+    heatmap_to(width, height, values, title, max)
+}
+
+/// [`heatmap`] on a scale that reaches at least `max`, so that several
+/// maps (one per structure) can share one scale.
+pub fn heatmap_to(width: u32, height: u32, values: &[f64], title: &str, max: f64) -> (u32, u32, Vec<Vec3>) {
+    let (top, _) = round_scale(max);
+    let mut rgb = vec![0u8; (width * height * 3) as usize];
+    for (pixel, &v) in rgb.chunks_exact_mut(3).zip(values) {
+        pixel.copy_from_slice(&viridis(v, top));
+    }
+    with_legend(width, height, &rgb, title, max)
+}
+
+/// A picture (8-bit RGB, rows from the top) with the legend strip of a
+/// viridis scale reaching at least `max` below it: the title, the bar,
+/// and round-valued ticks from 0.
+pub fn with_legend(width: u32, height: u32, picture: &[u8], title: &str, max: f64) -> (u32, u32, Vec<Vec3>) {
     let (top, step) = round_scale(max);
     let canvas_w = width.max(MIN_WIDTH);
     let canvas_h = height + LEGEND;
     let mut rgb = vec![0u8; (canvas_w * canvas_h * 3) as usize];
-    for (k, &v) in values.iter().enumerate() {
-        let (x, y) = (k as u32 % width, k as u32 / width);
-        let i = ((y * canvas_w + x) * 3) as usize;
-        rgb[i..i + 3].copy_from_slice(&viridis(v, top));
+    for (y, row) in picture.chunks_exact(width as usize * 3).enumerate() {
+        let i = y * canvas_w as usize * 3;
+        rgb[i..i + row.len()].copy_from_slice(row);
     }
     // The legend: title, bar, ticks and their labels, in light grey on black.
     let grey = [220, 220, 220];

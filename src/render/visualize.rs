@@ -8,6 +8,8 @@
 use super::light::illuminate;
 use super::{Frame, Progress, Sample, Scene, pixel_to_plane, render_pixels};
 use crate::accel::Grid;
+use crate::image::from_byte;
+use crate::image::heatmap::{round_scale, viridis};
 use crate::stats::RayStats;
 use glam::Vec3;
 
@@ -19,22 +21,12 @@ pub enum GridLook {
     Count,
 }
 
-/// The colour ramp of `-visualize_grid_count`: 1 primitive is blue, then
-/// cyan, green, yellow, and red for the fullest cell of the grid.
+/// The colour of a cell holding `count` primitives in `-visualize_grid_count`:
+/// the cost images' viridis map, on the scale [`crate::image::heatmap::round_scale`]
+/// gives the fullest cell's count, so the picture's legend reads it.
 pub fn count_color(count: usize, max: usize) -> Vec3 {
-    const STOPS: [Vec3; 5] = [
-        Vec3::new(0.1, 0.2, 1.0),
-        Vec3::new(0.0, 0.9, 0.9),
-        Vec3::new(0.1, 0.9, 0.1),
-        Vec3::new(1.0, 0.9, 0.0),
-        Vec3::new(1.0, 0.1, 0.0),
-    ];
-    if max <= 1 {
-        return STOPS[0];
-    }
-    let x = (count.saturating_sub(1) as f32 / (max - 1) as f32).clamp(0.0, 1.0) * 4.0;
-    let i = (x.floor() as usize).min(3);
-    STOPS[i].lerp(STOPS[i + 1], x - i as f32)
+    let (top, _) = round_scale(max as f64);
+    Vec3::from(viridis(count as f64, top).map(from_byte))
 }
 
 pub fn render_grid(
@@ -67,11 +59,19 @@ pub fn render_grid(
                 GridLook::Count => count_color(n, max),
             };
             let p = ray.at(step.t_enter);
-            let mut color = scene.ambient * base;
-            for light in &scene.lights {
-                let lit = illuminate(light, p, (0.5, 0.5));
-                color += lit.color * base * normal.dot(lit.to_light).max(0.0);
-            }
+            let color = match look {
+                GridLook::Opaque => {
+                    let mut color = scene.ambient * base;
+                    for light in &scene.lights {
+                        let lit = illuminate(light, p, (0.5, 0.5));
+                        color += lit.color * base * normal.dot(lit.to_light).max(0.0);
+                    }
+                    color
+                }
+                // The map's colours stay readable against the legend: faces
+                // are told apart by a mild shading toward the viewer only.
+                GridLook::Count => base * (0.8 + 0.2 * normal.dot(-ray.direction()).abs()),
+            };
             return Sample {
                 color,
                 t: Some(step.t_enter),
@@ -79,7 +79,11 @@ pub fn render_grid(
             };
         }
         Sample {
-            color: scene.background,
+            // Behind counted cells a neutral grey, which no count's colour is.
+            color: match look {
+                GridLook::Opaque => scene.background,
+                GridLook::Count => Vec3::splat(0.5),
+            },
             t: None,
             normal: Vec3::ZERO,
         }
@@ -91,9 +95,10 @@ mod tests {
     use super::*;
 
     #[test]
-    fn ramp_ends() {
-        assert_eq!(count_color(1, 10), Vec3::new(0.1, 0.2, 1.0));
-        assert_eq!(count_color(10, 10), Vec3::new(1.0, 0.1, 0.0));
-        assert_eq!(count_color(3, 1), Vec3::new(0.1, 0.2, 1.0));
+    fn counts_take_the_cost_images_scale() {
+        // The fullest of 37 primitives: a scale to 50, so 37 sits at 0.74.
+        assert_eq!(count_color(37, 37), Vec3::from(viridis(37.0, 50.0).map(from_byte)));
+        assert_eq!(count_color(0, 37), Vec3::from(viridis(0.0, 50.0).map(from_byte)));
+        assert_ne!(count_color(5, 37), count_color(30, 37));
     }
 }
