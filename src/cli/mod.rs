@@ -13,6 +13,7 @@ pub mod grid_tools;
 pub mod merge;
 pub mod plot;
 mod render_cmd;
+pub mod report;
 pub mod sweep;
 pub mod view;
 
@@ -76,6 +77,15 @@ pub const SUBCOMMANDS: &[SubcommandSpec] = &[
         "sweep -input F -size W H [--from 1 --to 64] [--repeat 3] [--csv F] [--svg F] [render flags]",
         "renders over a range of grid resolutions (cubic and shaped to the scene box) and writes a CSV and a \
          plot of time, intersections per ray and cells per ray, the fastest marked",
+    ),
+    sub(
+        "report -input F -size W H -output report.html [--brute-limit 60] [--sweep-from 2 --sweep-to 64] \
+         [--repeat 3] [render flags]",
+        "renders the scene with brute force (if an eighth-size render says it takes under the limit in \
+         seconds), the grid at the course's size (-grid, or 10x10x10) and at auto, the nested grid, the octree \
+         and the BVH (the best of --repeat runs each), sweeps the grid's size, and writes one self-contained HTML page: the picture, a table of \
+         build time, memory, tests and cells per ray, render time and speed-up, each structure's cost image \
+         and the sweep plot",
     ),
     sub(
         "converge -input F -size W H [--spp 1,4,16,64,256] [--reference-spp 4096] [--csv F] [--svg F] \
@@ -150,6 +160,7 @@ pub fn run(argv: &[String]) -> i32 {
         Some("voxels") => grid_tools::run_voxels(&words[1..]),
         Some("march") => grid_tools::run_march(&words[1..]),
         Some("sweep") => sweep::run_sweep(&words[1..]),
+        Some("report") => report::run_report(&words[1..]),
         Some("converge") => converge::run_converge(&words[1..]),
         Some("view") => view::run_view(&words[1..]),
         Some("convert") => convert::run_convert(&words[1..]),
