@@ -142,9 +142,55 @@ fn merge_rebuilds_the_frame_and_refuses_bad_sets() {
     }
     let o = gridtrace(&["-input", scene, "-tile", "3/3", "-output", "x.tga"], &dir);
     assert_eq!(o.status.code(), Some(2));
-    let o = gridtrace(&["-input", scene, "-tile", "0/3", "-output", "x.exr"], &dir);
+
+    // OpenEXR tiles: no side file, the place is the data window, the
+    // record an attribute; merged they give the whole render's floats
+    // (to .exr) and bytes (to .tga).
+    render(&["-output", "whole.exr"]);
+    for i in 0..4 {
+        render(&["-tile", &format!("{i}/4"), "-output", &format!("e{i}.exr")]);
+        assert!(!dir.join(format!("e{i}.exr.tile")).exists());
+        let part = gridtrace::image::exr_window::read_part(&dir.join(format!("e{i}.exr"))).unwrap();
+        assert_eq!(part.frame, (70, 50));
+        assert!(part.origin.1 > 0 || i == 0, "tile {i} starts at {:?}", part.origin);
+    }
+    let o = gridtrace(
+        &["merge", "-output", "merged.exr", "e3.exr", "e1.exr", "e0.exr", "e2.exr"],
+        &dir,
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let floats = |name: &str| {
+        let part = gridtrace::image::exr_window::read_part(&dir.join(name)).unwrap();
+        assert_eq!((part.origin, part.size), ((0, 0), (70, 50)), "{name}");
+        part.pixels
+            .iter()
+            .map(|c| c.to_array().map(f32::to_bits))
+            .collect::<Vec<_>>()
+    };
+    assert!(
+        floats("merged.exr") == floats("whole.exr"),
+        "EXR tiles merged differ from the whole render"
+    );
+    let o = gridtrace(
+        &[
+            "merge",
+            "-output",
+            "merged-exr.tga",
+            "e0.exr",
+            "e1.exr",
+            "e2.exr",
+            "e3.exr",
+        ],
+        &dir,
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(std::fs::read(dir.join("merged-exr.tga")).unwrap() == std::fs::read(dir.join("whole.tga")).unwrap());
+    render(&["-crop", "10", "40", "5", "25", "-output", "crop.exr"]);
+    let crop = gridtrace::image::exr_window::read_part(&dir.join("crop.exr")).unwrap();
+    assert_eq!((crop.frame, crop.origin, crop.size), ((70, 50), (10, 5), (30, 20)));
+    let o = gridtrace(&["merge", "-output", "bad.tga", "e0.exr", "whole.exr"], &dir);
     assert_eq!(o.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&o.stderr).contains("OpenEXR tiles"));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("no gridtrace tile record"));
     let o = gridtrace(
         &["-input", scene, "-crop", "0", "300", "0", "10", "-output", "x.tga"],
         &dir,

@@ -3,12 +3,14 @@
 //! A render with `-tile i/n` writes its image (the tile's pixels only)
 //! and beside it `IMAGE.tile`, a few lines of text: the frame's size, the
 //! tile's place in it, a digest of the scene and the flags, and the
-//! tile's statistics. `merge` checks that the tiles come from one scene
+//! tile's statistics. An OpenEXR tile needs no side file: its data window
+//! is its place in the frame, and the record is an attribute in it. `merge` checks that the tiles come from one scene
 //! and one set of flags and cover the frame exactly once, then writes the
 //! frame and prints the summed statistics.
 
 use crate::error::{Error, Result};
-use crate::image::{from_byte, read_rgb8, write_image};
+use crate::image::exr_window::read_part;
+use crate::image::{from_rgb8, read_rgb8, write_image};
 use crate::render::Window;
 use crate::stats::RayStats;
 use glam::Vec3;
@@ -144,13 +146,47 @@ pub fn run_merge(words: &[String]) -> Result<()> {
     Ok(())
 }
 
+/// A tile image's size and pixels.
+type TileImage = ((u32, u32), Vec<Vec3>);
+
+/// A tile's record and its image: from an OpenEXR
+/// tile (the record an attribute, the place its data window), or from an
+/// 8-bit image and the `.tile` record beside it.
+fn read_tile(tile: &Path) -> Result<(TileRecord, TileImage)> {
+    if crate::image::ImageFormat::from_path(tile).ok() == Some(crate::image::ImageFormat::Exr) {
+        let part = read_part(tile)?;
+        let text = part
+            .note
+            .as_deref()
+            .ok_or_else(|| Error::file(tile, "holds no gridtrace tile record: render tiles with -tile i/n"))?;
+        let record = TileRecord::parse(text, tile)?;
+        let w = record.window;
+        if part.frame != record.frame || part.origin != (w.x0, w.y0) {
+            return Err(Error::file(
+                tile,
+                format!(
+                    "its data window at {:?} in a {:?} frame disagrees with its record ({}, {} in {:?})",
+                    part.origin, part.frame, w.x0, w.y0, record.frame
+                ),
+            ));
+        }
+        return Ok((record, (part.size, part.pixels)));
+    }
+    let path = tile_record_path(tile);
+    let text = std::fs::read_to_string(&path).map_err(|e| Error::file(&path, e))?;
+    let record = TileRecord::parse(&text, &path)?;
+    let (w, h, rgb) = read_rgb8(tile)?;
+    Ok((record, ((w, h), from_rgb8(&rgb))))
+}
+
 /// The frame the tiles make, its pixels, and the tiles' statistics summed.
 pub fn merge_tiles(tiles: &[PathBuf]) -> Result<((u32, u32), Vec<Vec3>, RayStats)> {
     let mut records = Vec::new();
+    let mut images = Vec::new();
     for tile in tiles {
-        let path = tile_record_path(tile);
-        let text = std::fs::read_to_string(&path).map_err(|e| Error::file(&path, e))?;
-        records.push(TileRecord::parse(&text, &path)?);
+        let (record, image) = read_tile(tile)?;
+        records.push(record);
+        images.push(image);
     }
     let first = &records[0];
     for (tile, r) in tiles.iter().zip(&records).skip(1) {
@@ -169,8 +205,8 @@ pub fn merge_tiles(tiles: &[PathBuf]) -> Result<((u32, u32), Vec<Vec3>, RayStats
     let mut owner: Vec<Option<usize>> = vec![None; width as usize * height as usize];
     let mut pixels = vec![Vec3::ZERO; owner.len()];
     let mut stats = RayStats::default();
-    for (k, (tile, r)) in tiles.iter().zip(&records).enumerate() {
-        let (w, h, rgb) = read_rgb8(tile)?;
+    for (k, ((tile, r), image)) in tiles.iter().zip(&records).zip(images).enumerate() {
+        let ((w, h), colors) = image;
         let win = r.window;
         if (w, h) != (win.width(), win.height()) {
             return Err(Error::Invalid(format!(
@@ -191,8 +227,7 @@ pub fn merge_tiles(tiles: &[PathBuf]) -> Result<((u32, u32), Vec<Vec3>, RayStats
                     )));
                 }
                 owner[at] = Some(k);
-                let c = &rgb[(((row - win.y0) * w + x - win.x0) * 3) as usize..][..3];
-                pixels[at] = Vec3::new(from_byte(c[0]), from_byte(c[1]), from_byte(c[2]));
+                pixels[at] = colors[((row - win.y0) * w + x - win.x0) as usize];
             }
         }
         stats.merge(&r.stats);

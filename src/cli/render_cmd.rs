@@ -6,6 +6,7 @@ use super::merge::{TileRecord, tile_record_path};
 use crate::accel::grid::check_resolution;
 use crate::accel::{self, AccelKind, BuildOptions, Structure};
 use crate::error::{Error, Result};
+use crate::image::exr_window::{ExrPart, encode_part};
 use crate::image::heatmap::heatmap;
 use crate::image::{check_output_path, write_image};
 use crate::render::sampling::{filter_image, samples_image};
@@ -124,15 +125,6 @@ impl RenderJob {
                 if a.output.as_ref().is_some_and(|o| crate::image::is_stdout(o)) {
                     return Err(Error::Usage(
                         "-tile writes a record beside its image: give -output a file".into(),
-                    ));
-                }
-                if let Some(out) = &a.output
-                    && crate::image::ImageFormat::from_path(out)? == crate::image::ImageFormat::Exr
-                {
-                    return Err(Error::Usage(
-                        "-tile writes a TGA, PNG or PPM image with a .tile record beside it; OpenEXR tiles with a \
-                         data window are not written"
-                            .into(),
                     ));
                 }
                 Window::tile(index, count, (width, height))
@@ -410,15 +402,34 @@ pub fn run_render(job: &RenderJob) -> Result<()> {
         let (w, h, pixels) = crate::image::heatmap::with_legend(width, height, &rgb, "primitives per cell", max);
         write_image(out, w, h, &pixels)?;
     } else if let Some(out) = &a.output {
-        write_image(out, width, height, &frame.colors())?;
-        if let (Some(window), Some(_)) = (window, a.tile) {
-            let record = TileRecord {
+        let record = match (window, a.tile) {
+            (Some(window), Some(_)) => Some(TileRecord {
                 frame: frame_size,
                 window,
                 digest: job.digest()?,
                 stats,
-            };
-            crate::image::write_atomically(&tile_record_path(out), record.to_text().as_bytes())?;
+            }),
+            _ => None,
+        };
+        match window {
+            // An OpenEXR window keeps its place in the frame (its data
+            // window), and a tile's record rides in it as an attribute.
+            Some(w) if crate::image::ImageFormat::from_path(out)? == crate::image::ImageFormat::Exr => {
+                let part = ExrPart {
+                    frame: frame_size,
+                    origin: (w.x0, w.y0),
+                    size: (width, height),
+                    pixels: frame.colors(),
+                    note: record.map(|r| r.to_text()),
+                };
+                crate::image::write_atomically(out, &encode_part(&part)?)?;
+            }
+            _ => {
+                write_image(out, width, height, &frame.colors())?;
+                if let Some(record) = record {
+                    crate::image::write_atomically(&tile_record_path(out), record.to_text().as_bytes())?;
+                }
+            }
         }
     }
     if let Some((t0, t1, out)) = &a.depth {

@@ -7,6 +7,7 @@
 //! the same folder and renamed into place, so a failed or interrupted render
 //! never leaves a partial image behind.
 
+pub mod exr_window;
 pub mod font;
 pub mod heatmap;
 
