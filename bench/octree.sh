@@ -49,7 +49,7 @@ for name in bunny sphere terrain stadium; do
             # shellcheck disable=SC2086
             out=$("$gt" bench --obj "$work/$name.obj" --rays "$work/$name-$set.rays" $accel \
                 --threads 1 --repeat "$rep")
-            build=$(grep '^build' <<<"$out")
+            build=$(grep '^build accel' <<<"$out")
             trace=$(grep '^trace' <<<"$out" | head -1)
             printf '| %s | %s | %s | %s | %s | %s | %s | %s |\n' "$name" "$set" \
                 "$(field accel <<<"$build")" "$(field wall_ms_best <<<"$build")" \

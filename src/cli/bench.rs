@@ -434,6 +434,25 @@ pub fn run_bench(words: &[String]) -> Result<()> {
     let all = a
         .threads
         .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    if all > 1 {
+        // The same build on every thread, best of 3: what the parallel
+        // parts of the build (the BVH's subtrees, the octree's levels) buy.
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(all)
+            .build()
+            .map_err(|e| Error::Internal(format!("cannot start worker threads: {e}")))?;
+        let mut best = f64::INFINITY;
+        for _ in 0..3 {
+            let t0 = Instant::now();
+            drop(pool.install(|| build(&a, &world))?);
+            best = best.min(t0.elapsed().as_secs_f64() * 1e3);
+        }
+        println!(
+            "parallel_build accel={} threads={all} wall_ms_best={best:.2} speedup_over_1={:.2}",
+            built.name(),
+            wall / best
+        );
+    }
     let thread_counts: Vec<usize> = match a.threads {
         Some(n) => vec![n],
         None if all > 1 => vec![1, all],

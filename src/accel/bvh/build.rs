@@ -236,10 +236,48 @@ fn build_binary(items: &mut [Item], start: usize, depth: usize, out: &mut Vec<Bi
         start,
         count: 0,
     }); // placeholder
-    let left = build_binary(left_items, start, depth + 1, out);
-    let right = build_binary(right_items, start + mid, depth + 1, out);
+    let (left, right) = if n >= PARALLEL_FROM {
+        // Both halves at once, each into its own list, appended in the
+        // order the serial build writes them (node, left subtree, right
+        // subtree): the tree is the same for any thread count.
+        let (l, r) = rayon::join(
+            || subtree(left_items, start, depth + 1),
+            || subtree(right_items, start + mid, depth + 1),
+        );
+        (append_rebased(out, l), append_rebased(out, r))
+    } else {
+        let left = build_binary(left_items, start, depth + 1, out);
+        let right = build_binary(right_items, start + mid, depth + 1, out);
+        (left, right)
+    };
     out[index] = BinaryNode::Inner { bounds, left, right };
     index
+}
+
+/// Items at or above which a node's two halves are built in parallel:
+/// below it a task costs more to hand over than it saves.
+const PARALLEL_FROM: usize = 4096;
+
+/// A subtree's nodes, its root first.
+fn subtree(items: &mut [Item], start: usize, depth: usize) -> Vec<BinaryNode> {
+    let mut nodes = Vec::with_capacity(items.len());
+    build_binary(items, start, depth, &mut nodes);
+    nodes
+}
+
+/// Appends a subtree built on its own, its child indices moved by where it
+/// lands; returns its root's index.
+fn append_rebased(out: &mut Vec<BinaryNode>, nodes: Vec<BinaryNode>) -> usize {
+    let offset = out.len();
+    out.extend(nodes.into_iter().map(|node| match node {
+        BinaryNode::Inner { bounds, left, right } => BinaryNode::Inner {
+            bounds,
+            left: left + offset,
+            right: right + offset,
+        },
+        leaf => leaf,
+    }));
+    offset
 }
 
 /// Moves the items for which `left` holds to the front; returns how many.
@@ -301,6 +339,44 @@ mod tests {
             let got = bins_of(Vec3A::new(w[0], w[1], w[2]));
             assert_eq!(got, [scalar(w[0]), scalar(w[1]), scalar(w[2])], "{w:?}");
         }
+    }
+
+    /// The parallel build writes the serial build's tree, node for node.
+    #[test]
+    fn one_thread_and_many_build_the_same_tree() {
+        let mut world = World::default();
+        let mut next = crate::accel::test_numbers(21);
+        for _ in 0..20_000 {
+            let p = Vec3::new(next(), next(), next()) * 10.0;
+            world.triangles.push(crate::geometry::Triangle::new(
+                p,
+                p + Vec3::X * 0.1,
+                p + Vec3::Y * 0.1,
+                false,
+            ));
+            world.triangle_materials.push(0);
+        }
+        let shape = |threads: usize| {
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+            let mut items: Vec<Item> = world
+                .bounded_prims()
+                .map(|p| Item::new(world.bounds_of(p), p))
+                .collect();
+            let mut out = Vec::new();
+            pool.install(|| build_binary(&mut items, 0, 0, &mut out));
+            let nodes: Vec<_> = out
+                .iter()
+                .map(|n| match n {
+                    BinaryNode::Leaf { bounds, start, count } => (*bounds, *start, *count, 0),
+                    BinaryNode::Inner { bounds, left, right } => (*bounds, *left, *right, 1),
+                })
+                .collect();
+            let prims: Vec<PrimRef> = items.iter().map(|it| it.prim).collect();
+            (nodes, prims)
+        };
+        let serial = shape(1);
+        assert!(serial.0.len() > 2 * 20_000 / MAX_LEAF);
+        assert!(shape(4) == serial);
     }
 
     /// An item keeps its primitive and its three bins through the build's
