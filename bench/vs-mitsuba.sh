@@ -48,7 +48,10 @@ def once():
     t = time.perf_counter()
     scene = mi.load_file(xml, mesh=mesh, spp=int(spp), size=512)
     image = mi.render(scene)
+    # The JIT variant launches kernels asynchronously: wait for the pixels.
     dr.eval(image)
+    dr.sync_thread()
+    image.numpy()
     return time.perf_counter() - t
 if variant.startswith("llvm"):
     once()  # compiles the kernels
