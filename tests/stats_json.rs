@@ -133,6 +133,14 @@ fn records_validate_against_the_schema_for_every_structure() {
             name == "octree",
             "{name}: {octree_nodes} octree nodes"
         );
+        // The 1k bunny: leaves of at most 8 primitives under nodes of 4 or
+        // 8 children take at least three levels, and far fewer than 60.
+        let bvh_depth = record["structure"]["bvh_depth"].as_u64().unwrap();
+        if name == "bvh" {
+            assert!((3..=30).contains(&bvh_depth), "BVH depth {bvh_depth}");
+        } else {
+            assert_eq!(bvh_depth, 0, "{name}");
+        }
         if name == "octree" {
             assert!(record["structure"]["octree_depth"].as_u64().unwrap() >= 2);
         }

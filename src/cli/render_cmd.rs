@@ -486,6 +486,7 @@ fn figures(built: &Structure) -> StructureFigures {
         grid_references: grid.map_or(0, |g| g.reference_count()),
         child_grids: grid.map_or(0, |g| g.child_count()),
         bvh_nodes: built.bvh().map_or(0, |b| b.node_count()),
+        bvh_depth: built.bvh().map_or(0, |b| b.depth()),
         octree_nodes: built.octree().map_or(0, |o| o.node_count()),
         octree_depth: built.octree().map_or(0, |o| o.depth()),
         bytes: built.memory_bytes(),

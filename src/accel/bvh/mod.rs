@@ -141,6 +141,34 @@ impl Bvh {
         }
     }
 
+    /// Levels of nodes on the longest path from the root to a leaf (0 for
+    /// an empty scene).
+    pub fn depth(&self) -> usize {
+        fn levels<const W: usize>(nodes: &[layout::Node<W>]) -> usize {
+            let mut deepest = 0;
+            let mut stack = Vec::new();
+            if !nodes.is_empty() {
+                stack.push((0usize, 1usize));
+            }
+            while let Some((at, depth)) = stack.pop() {
+                deepest = deepest.max(depth);
+                for &child in &nodes[at].child {
+                    // A leaf word ends the path; 0 is an unused lane, as the
+                    // root is no node's child.
+                    if child & layout::LEAF_BIT == 0 && child != 0 {
+                        stack.push((child as usize, depth + 1));
+                    }
+                }
+            }
+            deepest
+        }
+        match &self.nodes {
+            Nodes::Four(n) => levels(n),
+            #[cfg(target_arch = "x86_64")]
+            Nodes::Eight(n, _) => levels(n),
+        }
+    }
+
     /// Bytes the structure itself takes (nodes, leaf references, the
     /// triangle blocks).
     pub fn memory_bytes(&self) -> usize {

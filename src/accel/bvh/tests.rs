@@ -232,3 +232,32 @@ fn clustered_world(clusters: usize, spheres: usize) -> World {
     }
     world
 }
+
+/// The depth counts node levels: one node for a handful of primitives,
+/// and for many at least the levels a full tree of that width needs.
+#[test]
+fn depth_counts_the_levels_of_nodes() {
+    let mut world = World::default();
+    assert_eq!(Bvh::build(&world).depth(), 0);
+    let mut next = crate::accel::test_numbers(5);
+    for _ in 0..4 {
+        let p = Vec3::new(next(), next(), next());
+        world.triangles.push(Triangle::new(p, p + Vec3::X, p + Vec3::Y, false));
+        world.triangle_materials.push(0);
+    }
+    assert_eq!(Bvh::build(&world).depth(), 1);
+    for _ in 0..20_000 {
+        let p = Vec3::new(next(), next(), next()) * 10.0;
+        world
+            .triangles
+            .push(Triangle::new(p, p + Vec3::X * 0.05, p + Vec3::Y * 0.05, false));
+        world.triangle_materials.push(0);
+    }
+    for kernel in Bvh::kernels() {
+        let bvh = Bvh::build_for(&world, kernel);
+        let width = if matches!(bvh.nodes, Nodes::Four(_)) { 4.0 } else { 8.0 };
+        // 20,004 primitives in leaves of at most 8: 2,500 leaves or more.
+        let least = (2500f64).log(width).ceil() as usize;
+        assert!((least..=40).contains(&bvh.depth()), "{kernel}: depth {}", bvh.depth());
+    }
+}
