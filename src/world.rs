@@ -159,6 +159,22 @@ impl World {
             .fold(Aabb::EMPTY, |b, p| b.union(self.bounds_of(p)))
     }
 
+    /// Whether a bounded primitive touches `cell`, for inserting it into
+    /// a structure's cells: triangles by an exact triangle/box test,
+    /// spheres by sphere/box distance, ellipsoids by their box (which the
+    /// caller's box overlap already is).
+    pub fn touches(&self, p: PrimRef, cell: &Aabb) -> bool {
+        use crate::geometry::overlap::{sphere_box_overlap, triangle_box_overlap};
+        match p.shape() {
+            Shape::Triangle => triangle_box_overlap(self.triangles[p.index()].vertices(), cell),
+            Shape::Sphere => {
+                let s = &self.spheres[p.index()];
+                sphere_box_overlap(s.center, s.radius, cell)
+            }
+            Shape::Ellipsoid | Shape::Plane => true,
+        }
+    }
+
     /// One ray/primitive test, counted in `stats` whether or not it hits.
     #[inline(always)]
     pub fn intersect_prim(&self, p: PrimRef, ray: &Ray, tmin: f32, tmax: f32, stats: &mut RayStats) -> Option<f32> {

@@ -17,7 +17,6 @@
 //! past the closest hit are skipped.
 
 use super::Accelerator;
-use crate::geometry::overlap::{sphere_box_overlap, triangle_box_overlap};
 use crate::geometry::{Aabb, Ray};
 use crate::stats::RayStats;
 use crate::world::{Hit, PrimRef, Shape, World};
@@ -375,7 +374,7 @@ fn split(world: &World, boxes: &[Aabb], node: &Pending, slack: Vec3, leaf_size: 
                 let b = boxes[prim_slot(world, p)];
                 let touches = b.min.cmple(test.max).all() && b.max.cmpge(test.min).all();
                 let inside = b.min.cmpge(test.min).all() && b.max.cmple(test.max).all();
-                touches && (inside || overlaps(world, p, &test))
+                touches && (inside || world.touches(p, &test))
             })
             .collect();
         if !prims.is_empty() {
@@ -432,18 +431,6 @@ const BOX_COST: f32 = 0.5;
 fn area(b: &Aabb) -> f32 {
     let e = b.extent().max(Vec3::ZERO);
     2.0 * (e.x * e.y + e.y * e.z + e.z * e.x)
-}
-
-/// Whether a primitive touches a (padded) cell: the grid's exact tests.
-fn overlaps(world: &World, p: PrimRef, cell: &Aabb) -> bool {
-    match p.shape() {
-        Shape::Triangle => triangle_box_overlap(world.triangles[p.index()].vertices(), cell),
-        Shape::Sphere => {
-            let s = &world.spheres[p.index()];
-            sphere_box_overlap(s.center, s.radius, cell)
-        }
-        Shape::Ellipsoid | Shape::Plane => true,
-    }
 }
 
 impl Accelerator for Octree {

@@ -38,7 +38,6 @@ pub use walk::{CellStep, GridGeometry, GridWalk};
 
 use super::{Accelerator, Kernel};
 use crate::error::{Error, Result};
-use crate::geometry::overlap::{sphere_box_overlap, triangle_box_overlap};
 use crate::geometry::{Aabb, Ray};
 use crate::stats::RayStats;
 use crate::world::{Hit, PrimRef, Shape, World};
@@ -222,7 +221,7 @@ fn insert(
             for j in lo[1]..=hi[1] {
                 for i in lo[0]..=hi[0] {
                     let c = [i, j, k];
-                    if single || overlaps(world, p, &geometry.cell_bounds(c).padded(slack)) {
+                    if single || world.touches(p, &geometry.cell_bounds(c).padded(slack)) {
                         pairs.push((geometry.linear(c) as u32, p));
                     }
                 }
@@ -405,18 +404,6 @@ impl Grid {
             }
             Err(_) => f(None),
         })
-    }
-}
-
-fn overlaps(world: &World, p: PrimRef, cell: &Aabb) -> bool {
-    match p.shape() {
-        Shape::Triangle => triangle_box_overlap(world.triangles[p.index()].vertices(), cell),
-        Shape::Sphere => {
-            let s = &world.spheres[p.index()];
-            sphere_box_overlap(s.center, s.radius, cell)
-        }
-        // Box against box: the candidate range already is the overlap.
-        Shape::Ellipsoid | Shape::Plane => true,
     }
 }
 
