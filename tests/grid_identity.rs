@@ -8,7 +8,7 @@ mod common;
 use common::*;
 use glam::{Affine3A, Vec3};
 use gridtrace::accel::grid::{NestPolicy, auto_resolution};
-use gridtrace::accel::{self, AccelKind, Accelerator, BuildOptions, Bvh, Grid, Linear, Structure};
+use gridtrace::accel::{self, AccelKind, Accelerator, BuildOptions, Bvh, Grid, Linear, Segment, Structure};
 use gridtrace::cli::RenderJob;
 use gridtrace::cli::args::{GridSpec, parse_render_args};
 use gridtrace::geometry::{Ellipsoid, Plane, Ray, Sphere, Triangle};
@@ -308,6 +308,7 @@ fn check_scene(prims: &[Prim], cells: [u32; 3], rays: &[(Ray, f32)]) -> Result<(
     let grids: Vec<&dyn Accelerator> = grids.iter().map(|g| g.accel()).collect();
     for grid in &grids {
         check_pairs(*grid, &world, rays)?;
+        check_packets(*grid, &world, rays)?;
     }
     for (ray, tmin) in rays {
         let mut s = RayStats::default();
@@ -404,6 +405,71 @@ fn check_pairs(accel: &dyn Accelerator, world: &World, rays: &[(Ray, f32)]) -> R
                 a,
                 b
             );
+        }
+    }
+    Ok(())
+}
+
+/// `intersect_packet` returns, ray for ray, what `intersect_eye` returns,
+/// and `occluded_packet` what `occluded` returns: packets of 2 to 16 rays
+/// from the first ray's origin, some in a narrow cone around one ray's
+/// direction (which the BVH walks as one packet), some along every ray's
+/// direction (mixed octants, split into packets by octant), and rays from
+/// every ray's own origin in one direction (shadow rays toward a distant
+/// light), with open and bounded intervals side by side.
+fn check_packets(accel: &dyn Accelerator, world: &World, rays: &[(Ray, f32)]) -> Result<(), TestCaseError> {
+    let Some(&(first, t0)) = rays.first() else {
+        return Ok(());
+    };
+    let o = first.origin();
+    let spread: Vec<Ray> = rays.iter().map(|(r, _)| Ray::new(o, r.direction())).collect();
+    for (c, (centre, _)) in rays.iter().enumerate().take(4) {
+        let d = centre.direction();
+        let coherent: Vec<Ray> = (0..16)
+            .map(|k| {
+                let (u, v) = ((k % 4) as f32 - 1.5, (k / 4) as f32 - 1.5);
+                Ray::new(o, d + 0.01 * d.length() * Vec3::new(u, v, 0.5 * u - v))
+            })
+            .collect();
+        let parallel: Vec<Ray> = rays.iter().take(16).map(|(r, _)| Ray::new(r.origin(), d)).collect();
+        for group in [&coherent[..], &spread[..spread.len().min(16)], &parallel[..]] {
+            for n in [2, 5, 8, 16].into_iter().filter(|&n| n <= group.len()) {
+                let tmax = |k: usize| if (k + c) % 3 == 2 { 4.0 } else { f32::INFINITY };
+                let segs: Vec<Segment> = group[..n]
+                    .iter()
+                    .enumerate()
+                    .map(|(k, ray)| Segment {
+                        ray,
+                        tmin: t0,
+                        tmax: tmax(k),
+                    })
+                    .collect();
+                let mut hits = vec![None; n];
+                let mut blocked = vec![false; n];
+                let mut counted = vec![RayStats::default(); n];
+                accel.intersect_packet(world, &segs, &mut hits, &mut counted);
+                accel.occluded_packet(world, &segs, &mut blocked, &mut counted);
+                for (k, s) in segs.iter().enumerate() {
+                    let mut one = RayStats::default();
+                    prop_assert_eq!(
+                        blocked[k],
+                        accel.occluded(world, s.ray, s.tmin, s.tmax, &mut one),
+                        "lane {} of {} blocked differs for {:?}",
+                        k,
+                        n,
+                        s.ray
+                    );
+                    let alone = accel.intersect_eye(world, s.ray, s.tmin, s.tmax, &mut one);
+                    prop_assert_eq!(
+                        hits[k].map(|h| (h.prim, h.t.to_bits())),
+                        alone.map(|h| (h.prim, h.t.to_bits())),
+                        "lane {} of {} differs for {:?}",
+                        k,
+                        n,
+                        s.ray
+                    );
+                }
+            }
         }
     }
     Ok(())

@@ -53,6 +53,9 @@ pub(crate) fn test_hit_bits(accel: &dyn Accelerator, world: &World, rays: &[Ray]
         .collect()
 }
 
+/// Most rays [`Accelerator::intersect_packet`] takes at once.
+pub const PACKET: usize = 16;
+
 /// A ray segment to trace: the ray and its interval `(tmin, tmax)`.
 #[derive(Clone, Copy, Debug)]
 pub struct Segment<'r> {
@@ -93,6 +96,28 @@ pub trait Accelerator: Sync {
             self.intersect_eye(world, rays[0], tmin[0], tmax[0], stats),
             self.intersect_eye(world, rays[1], tmin[1], tmax[1], stats),
         ]
+    }
+
+    /// The closest hits of up to [`PACKET`] rays: `hits[k]` is what
+    /// [`Accelerator::intersect_eye`] returns for `segs[k]`, and the tests
+    /// made for ray `k` are counted in `stats[k]`. A structure may walk the
+    /// rays as one packet; then a ray's count of tests depends on the rays
+    /// beside it (never its hit), so a renderer that wants the same
+    /// statistics from any tiling forms its packets the same way in each.
+    fn intersect_packet(&self, world: &World, segs: &[Segment], hits: &mut [Option<Hit>], stats: &mut [RayStats]) {
+        for (k, s) in segs.iter().enumerate() {
+            hits[k] = self.intersect_eye(world, s.ray, s.tmin, s.tmax, &mut stats[k]);
+        }
+    }
+
+    /// Whether each of up to [`PACKET`] segments is blocked: `blocked[k]`
+    /// is what [`Accelerator::occluded`] returns for `segs[k]`, and the
+    /// tests made for it are counted in `stats[k]` (which, as for
+    /// [`Accelerator::intersect_packet`], depend on the rays beside it).
+    fn occluded_packet(&self, world: &World, segs: &[Segment], blocked: &mut [bool], stats: &mut [RayStats]) {
+        for (k, s) in segs.iter().enumerate() {
+            blocked[k] = self.occluded(world, s.ray, s.tmin, s.tmax, &mut stats[k]);
+        }
     }
 
     /// Whether any primitive is hit with `tmin < t < tmax`; may stop early.

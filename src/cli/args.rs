@@ -90,6 +90,11 @@ pub const FLAGS: &[FlagSpec] = &[
         "grid: the packed cells (the default; undoes -mailbox)",
     ),
     flag(
+        "no_packets",
+        "",
+        "trace eye rays one at a time, not in packets (the same picture; tests counted differ)",
+    ),
+    flag(
         "stats",
         "",
         "accepted; the statistics block is printed anyway, as in the 2003 edition",
@@ -245,6 +250,8 @@ pub struct RenderArgs {
     pub visualize_grid: bool,
     pub visualize_grid_count: bool,
     pub mailbox: bool,
+    /// Eye rays in packets (`-no_packets` turns it off).
+    pub eye_packets: bool,
     /// `-smooth` / `-flat`: which vertex normals meshes are shaded with.
     pub mesh_normals: crate::scene::MeshNormals,
     pub accel: Option<crate::accel::AccelKind>,
@@ -299,6 +306,7 @@ impl Default for RenderArgs {
             visualize_grid: false,
             visualize_grid_count: false,
             mailbox: false,
+            eye_packets: true,
             mesh_normals: crate::scene::MeshNormals::File,
             accel: None,
             threads: None,
@@ -390,6 +398,7 @@ pub fn parse_render_args(words: &[String]) -> Result<RenderArgs> {
             "flat" => a.mesh_normals = crate::scene::MeshNormals::Flat,
             "mailbox" => a.mailbox = true,
             "no_mailbox" => a.mailbox = false,
+            "no_packets" => a.eye_packets = false,
             "accel" => {
                 let v = w.value("linear, grid, nested, octree, bvh or auto")?;
                 a.accel = Some(v.parse().map_err(|e: String| Error::Usage(format!("-accel: {e}")))?);

@@ -10,7 +10,7 @@
 use super::flags::{FlagReader, did_you_mean};
 use crate::accel::grid::GridSpec;
 use crate::accel::octree::OctreeShape;
-use crate::accel::{self, AccelKind, Accelerator, BuildOptions, Kernel, Structure, parse_kernel};
+use crate::accel::{self, AccelKind, Accelerator, BuildOptions, Kernel, PACKET, Segment, Structure, parse_kernel};
 use crate::error::{Error, Result};
 use crate::geometry::{Ray, Triangle};
 use crate::scene::obj::read_obj_file;
@@ -80,6 +80,9 @@ struct BenchArgs {
     threads: Option<usize>,
     repeat: usize,
     pairs: bool,
+    /// Closest hits in packets of this many consecutive slots
+    /// (`--packet N`, 2 to 16), as the renderer traces its eye rays.
+    packet: Option<usize>,
     /// The copy of the BVH's or the grid's walks to time (`--kernel`),
     /// where not the one the CPU would pick.
     kernel: Option<Kernel>,
@@ -98,6 +101,7 @@ const KNOWN: &[&str] = &[
     "threads",
     "repeat",
     "pairs",
+    "packet",
     "kernel",
     "octree_leaf",
     "octree_depth",
@@ -113,6 +117,7 @@ fn parse(words: &[String]) -> Result<BenchArgs> {
     let mut threads = None;
     let mut repeat = 5;
     let mut pairs = false;
+    let mut packet = None;
     let mut kernel = None;
     let mut octree = (None, None);
     let mut flags = FlagReader::new(words);
@@ -155,6 +160,7 @@ fn parse(words: &[String]) -> Result<BenchArgs> {
             Some("threads") => threads = Some(flags.uint("a count", 1, 1024)? as usize),
             Some("repeat") => repeat = flags.uint("a count", 1, 1000)? as usize,
             Some("pairs") => pairs = true,
+            Some("packet") => packet = Some(flags.uint("a packet size", 2, PACKET as u32)? as usize),
             Some("kernel") => kernel = Some(value("a kernel name")?),
             Some("octree_leaf") => octree.0 = Some(flags.uint("a primitive count", 1, 1 << 20)? as usize),
             Some("octree_depth") => octree.1 = Some(flags.uint("a depth", 0, 20)?),
@@ -177,6 +183,7 @@ fn parse(words: &[String]) -> Result<BenchArgs> {
         threads,
         repeat,
         pairs,
+        packet,
         kernel,
         octree,
     })
@@ -296,6 +303,63 @@ fn trace_pass_pairs(world: &World, accel: &dyn Accelerator, rays: &[BenchRay], o
             if let Some(w) = waiting {
                 let (ray, t0, t1) = slot_ray(&rays[w]);
                 out[w] = t_of(accel.intersect_eye(world, &ray, t0, t1, &mut stats));
+            }
+            stats
+        })
+        .reduce(RayStats::default, |mut a, b| {
+            a.merge(&b);
+            a
+        })
+}
+
+/// [`trace_pass`], each run of `size` consecutive slots (embree_bench
+/// writes them as 2x2, 4x2 and 4x4 pixel blocks) through
+/// [`Accelerator::intersect_packet`] or [`Accelerator::occluded_packet`]
+/// with its valid slots, as the renderer traces eye rays.
+fn trace_pass_packets(
+    world: &World,
+    accel: &dyn Accelerator,
+    rays: &[BenchRay],
+    (size, query): (usize, Query),
+    out: &mut [f32],
+) -> RayStats {
+    out.par_chunks_mut(CHUNK)
+        .zip(rays.par_chunks(CHUNK))
+        .map(|(out, rays)| {
+            let mut stats = RayStats::default();
+            let mut lane_stats = [RayStats::default(); PACKET];
+            let mut hits = [None; PACKET];
+            let mut blocked = [false; PACKET];
+            let mut slots = [0usize; PACKET];
+            let mut packet: [(Ray, f32, f32); PACKET] = [(Ray::new(Vec3::ZERO, Vec3::Z), 0.0, 0.0); PACKET];
+            for (start, group) in rays.chunks(size).enumerate() {
+                let mut n = 0;
+                for (i, r) in group.iter().enumerate() {
+                    if r.tfar >= 0.0 {
+                        (packet[n], slots[n]) = (slot_ray(r), start * size + i);
+                        n += 1;
+                    }
+                }
+                let segs: [Segment; PACKET] = std::array::from_fn(|k| {
+                    let (ray, tmin, tmax) = &packet[k];
+                    Segment {
+                        ray,
+                        tmin: *tmin,
+                        tmax: *tmax,
+                    }
+                });
+                match query {
+                    Query::Closest => accel.intersect_packet(world, &segs[..n], &mut hits[..n], &mut lane_stats[..n]),
+                    Query::Any => accel.occluded_packet(world, &segs[..n], &mut blocked[..n], &mut lane_stats[..n]),
+                }
+                for k in 0..n {
+                    out[slots[k]] = match query {
+                        Query::Closest => hits[k].map_or(f32::INFINITY, |h| h.t),
+                        Query::Any if blocked[k] => 0.0,
+                        Query::Any => f32::INFINITY,
+                    };
+                    stats.merge(&std::mem::take(&mut lane_stats[k]));
+                }
             }
             stats
         })
@@ -461,6 +525,7 @@ pub fn run_bench(words: &[String]) -> Result<()> {
     let mut out = vec![f32::INFINITY; rays.len()];
     // Pairs are for closest hits; any-hit queries are traced one by one.
     let paired = a.pairs && a.query == Query::Closest;
+    let packet = a.packet;
     for &threads in &thread_counts {
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(threads)
@@ -468,7 +533,9 @@ pub fn run_bench(words: &[String]) -> Result<()> {
             .map_err(|e| Error::Internal(format!("cannot start worker threads: {e}")))?;
         let accel = built.accel();
         let trace = |out: &mut [f32]| {
-            if paired {
+            if let Some(size) = packet {
+                trace_pass_packets(&world, accel, &rays, (size, a.query), out)
+            } else if paired {
                 trace_pass_pairs(&world, accel, &rays, out)
             } else {
                 trace_pass(&world, accel, &rays, a.query, out)
@@ -490,7 +557,7 @@ pub fn run_bench(words: &[String]) -> Result<()> {
         println!(
             "trace accel={} rays={label} query={} threads={threads} nrays={valid} hits={hits} sum_t={:.6} \
              wall_ms_median={:.3} cpu_ms_median={:.3} mrays_wall_median={:.3} mrays_per_core_cpu_median={:.3} \
-             mrays_per_core_cpu_best={:.3} mismatches={} isect_per_ray={:.2} cells_per_ray={:.2} pairs={}",
+             mrays_per_core_cpu_best={:.3} mismatches={} isect_per_ray={:.2} cells_per_ray={:.2} pairs={} packet={}",
             built.name(),
             if a.query == Query::Closest { "closest" } else { "any" },
             if a.query == Query::Closest { sum_t } else { 0.0 },
@@ -502,7 +569,8 @@ pub fn run_bench(words: &[String]) -> Result<()> {
             mismatches(&rays, &out, a.query),
             counted.intersections as f64 / n.max(1.0),
             counted.cells_traversed as f64 / n.max(1.0),
-            if paired { "yes" } else { "no" }
+            if paired { "yes" } else { "no" },
+            packet.unwrap_or(1)
         );
     }
     // Read while the mesh, the structure and the rays are all alive.

@@ -95,7 +95,7 @@ pub const SUBCOMMANDS: &[SubcommandSpec] = &[
     ),
     sub(
         "bench --obj MESH.obj --rays FILE.rays [--accel KIND] [--grid auto|NX,NY,NZ] [--query closest|any] \
-         [--threads N] [--repeat R] [--pairs] [--kernel NAME] [--octree-leaf N] [--octree-depth D]",
+         [--threads N] [--repeat R] [--pairs] [--packet N] [--kernel NAME] [--octree-leaf N] [--octree-depth D]",
         "traces a ray file written by embree_bench --write-rays; prints key=value lines (build, trace per thread \
          count, memory) with mismatches against Embree's hits; --kernel times one copy of the walks",
     ),

@@ -180,6 +180,7 @@ impl RenderJob {
             bounces: self.args.bounces,
             min_weight: self.args.weight,
             light_samples: self.args.light_samples,
+            eye_packets: self.args.eye_packets,
         }
     }
 }

@@ -22,8 +22,10 @@ pub use progress::{Progress, ProgressMode};
 pub use sampling::{Filter, SampleRng, Sampler};
 pub use shade::{ShadingOptions, Tracer};
 
+use crate::accel::PACKET;
 use crate::error::{Error, Result};
 use crate::geometry::Aabb;
+use crate::geometry::Ray;
 use crate::scene::{LightDesc, SceneDesc, flatten};
 use crate::stats::RayStats;
 use crate::world::World;
@@ -290,14 +292,22 @@ where
     F: Fn(u32, u32, u32, &mut RayStats, &mut Vec<T>) + Sync,
 {
     let (width, window_height) = (window.width(), window.height());
-    let tiles_x = width.div_ceil(TILE);
-    let tiles_y = window_height.div_ceil(TILE);
+    // Tiles on the frame's grid of TILE-sized squares, cut by the window:
+    // a tile's runs then start on a multiple of STRIP (or the window's
+    // edge), so eye-ray strips are whole inside any window.
+    let (cx0, cy0) = (window.x0 / TILE, window.y0 / TILE);
+    let tiles_x = window.x1.div_ceil(TILE) - cx0;
+    let tiles_y = window.y1.div_ceil(TILE) - cy0;
+    let bounds = |tile: u32| {
+        let (tx, ty) = (cx0 + tile % tiles_x, cy0 + tile / tiles_x);
+        let (x0, y0) = ((tx * TILE).max(window.x0), (ty * TILE).max(window.y0));
+        let (x1, y1) = (((tx + 1) * TILE).min(window.x1), ((ty + 1) * TILE).min(window.y1));
+        (x0, x1, y0, y1)
+    };
     let results: Vec<(Vec<T>, RayStats)> = (0..tiles_x * tiles_y)
         .into_par_iter()
         .map(|tile| {
-            let (tx, ty) = (tile % tiles_x, tile / tiles_x);
-            let (x0, y0) = (window.x0 + tx * TILE, window.y0 + ty * TILE);
-            let (x1, y1) = ((x0 + TILE).min(window.x1), (y0 + TILE).min(window.y1));
+            let (x0, x1, y0, y1) = bounds(tile);
             let mut stats = RayStats::default();
             let items = ((x1 - x0) * (y1 - y0)) as usize * per_pixel;
             let mut out = Vec::with_capacity(items);
@@ -318,9 +328,9 @@ where
     let mut items = vec![blank; width as usize * window_height as usize * per_pixel];
     let mut total = RayStats::default();
     for (tile, (out, stats)) in results.into_iter().enumerate() {
-        let tile = tile as u32;
-        let (x0, y0) = ((tile % tiles_x) * TILE, (tile / tiles_x) * TILE);
-        let w = ((x0 + TILE).min(width) - x0) as usize;
+        let (x0, x1, y0, _) = bounds(tile as u32);
+        let (x0, y0) = (x0 - window.x0, y0 - window.y0);
+        let w = (x1 - window.x0 - x0) as usize;
         for (k, s) in out.into_iter().enumerate() {
             let (pixel, sub) = (k / per_pixel, k % per_pixel);
             let (dx, dy) = ((pixel % w) as u32, (pixel / w) as u32);
@@ -333,43 +343,13 @@ where
 
 /// Ray traces the scene through `tracer` (the normal render).
 pub fn render(scene: &Scene, tracer: &Tracer, width: u32, height: u32, progress: &Progress) -> (Frame, RayStats) {
-    let tmin = scene.camera.tmin();
-    let eye_ray = |i, j| {
-        let (x, y) = pixel_to_plane(i, j, width, height);
-        scene.camera.ray(x, y)
-    };
-    let sample = Sample::traced;
-    // Eye rays two pixels at a time when they leave the same point in
-    // nearly the same direction, so a structure can walk them side by side;
-    // an orthographic camera's go one by one (a pair call for rays a
-    // structure cannot walk together costs more than two calls). A
-    // pairing camera's odd pixel out is found as a pair finds each of its
-    // rays, so no ray's statistics depend on its row's width.
-    let paired = scene.camera.rays_share_origin();
-    // Each pixel's random numbers (an area light's samples) are its own.
-    let rng = |i: u32, j: u32| {
-        let pixel = (height - 1 - j) as u64 * width as u64 + i as u64;
-        SampleRng::new(0, pixel, 0, 1, Pattern::Stratified)
-    };
+    let eyes = EyeSamples::new(scene, (width, height), &Sampling::ONE).for_tracer(tracer);
     render_runs(width, height, progress, |i0, i1, j, stats, out| {
-        let mut i = i0;
-        while paired && i + 1 < i1 {
-            let (a, b) = (eye_ray(i, j), eye_ray(i + 1, j));
-            let (mut ra, mut rb) = (rng(i, j), rng(i + 1, j));
-            let [sa, sb] = tracer.trace_eye_pair([&a, &b], tmin, [&mut ra, &mut rb], stats);
-            out.extend([sample(sa), sample(sb)]);
-            i += 2;
-        }
-        for i in i..i1 {
-            let mut r = rng(i, j);
-            let ray = if scene.camera.has_lens() {
-                let (x, y) = pixel_to_plane(i, j, width, height);
-                scene.camera.lens_ray(x, y, r.next2())
-            } else {
-                eye_ray(i, j)
-            };
-            out.push(sample(tracer.trace_eye(&ray, tmin, paired, &mut r, stats)));
-        }
+        let mut own = Vec::with_capacity(1);
+        eyes.trace_row(tracer, (i0, i1, j), &mut own, false, |_, own, s, _| {
+            stats.merge(s);
+            out.push(own[0].sample);
+        });
     })
 }
 
@@ -441,7 +421,7 @@ fn sample_frame(
         offset: (0.5, 0.5),
         sample: Sample::MISS,
     };
-    let trace_pixel = pixel_tracer(scene, tracer, (width, height), sampling);
+    let eyes = EyeSamples::new(scene, (width, height), sampling).for_tracer(tracer);
     let window = window.unwrap_or(Window::full(width, height));
     // The pixels whose samples the filter reaches from inside the window.
     let margin = sampling.filter.map_or(0, |f| f.support());
@@ -454,19 +434,19 @@ fn sample_frame(
         progress,
         |i0, i1, j, stats, out| {
             let mut own = Vec::with_capacity(n);
-            let mut uncounted = RayStats::default();
-            for i in i0..i1 {
-                own.clear();
-                let counted = window.contains(i, height - 1 - j);
-                trace_pixel(i, j, if counted { &mut *stats } else { &mut uncounted }, &mut own);
+            eyes.trace_row(tracer, (i0, i1, j), &mut own, false, |i, own, s, _| {
+                // The margin's pixels are traced for the filter, not counted.
+                if window.contains(i, height - 1 - j) {
+                    stats.merge(s);
+                }
                 if hold {
-                    out.extend_from_slice(&own);
+                    out.extend_from_slice(own);
                 } else {
                     let mut first = own[0];
-                    first.sample.color = sampling::own_mean(&own);
+                    first.sample.color = sampling::own_mean(own);
                     out.push(first);
                 }
-            }
+            });
         },
     );
     // The filter's sums run over the traced pixels as over a frame: within
@@ -490,55 +470,155 @@ fn sample_frame(
     (Frame { width, height, samples }, subs, stats)
 }
 
-/// `trace(i, j_from_bottom, stats, own)` pushes the samples of pixel
-/// `(i, j)` onto `own`, as `sampling` places them: the one walk of a
-/// pixel's samples that every sampled render and the cost pass share.
-fn pixel_tracer<'a>(
+/// Eye rays of a row go in packets of this many neighbouring pixels where
+/// a pixel has one sample, in strips starting at multiples of it in the
+/// frame: every tiling and window forms the same packets, so a ray's
+/// count of tests (which depends on the rays beside it) is the same in
+/// each. It divides [`TILE`], so only a window's edge cuts a strip.
+const STRIP: u32 = PACKET as u32;
+const _: () = assert!(TILE.is_multiple_of(STRIP));
+
+/// Where the samples of a frame's pixels come from and how they are
+/// traced: the one walk of a pixel's samples that the plain render, every
+/// sampled render and the cost pass share.
+struct EyeSamples<'a> {
     scene: &'a Scene,
-    tracer: &'a Tracer,
-    (width, height): (u32, u32),
     sampling: &'a Sampling,
-) -> impl Fn(u32, u32, &mut RayStats, &mut Vec<SubSample>) + Sync + 'a {
-    let tmin = scene.camera.tmin();
-    let n = sampling.sampler.count() as usize;
-    let side = width.max(height) as f32;
-    // Through the lens where the camera has one, which takes the sample's
-    // next two numbers.
-    let eye_ray = move |i: u32, j: u32, (ox, oy): (f32, f32), rng: &mut SampleRng| {
+    width: u32,
+    height: u32,
+    /// Samples per pixel.
+    n: usize,
+    /// Whether eye rays go in packets ([`Tracer::trace_eye_packet`]).
+    packets: bool,
+}
+
+impl<'a> EyeSamples<'a> {
+    fn new(scene: &'a Scene, (width, height): (u32, u32), sampling: &'a Sampling) -> Self {
+        EyeSamples {
+            scene,
+            sampling,
+            width,
+            height,
+            n: sampling.sampler.count() as usize,
+            packets: true,
+        }
+    }
+
+    /// Packets only where the tracer's options ask for them.
+    fn for_tracer(mut self, tracer: &Tracer) -> Self {
+        self.packets = tracer.options.eye_packets;
+        self
+    }
+
+    /// Sample `k` of pixel `(i, j)` (`j` from the bottom): its offset in
+    /// the pixel, its eye ray (through the lens where the camera has one,
+    /// which takes the sample's next two numbers) and its random numbers.
+    #[inline]
+    fn sample(&self, i: u32, j: u32, k: usize) -> ((f32, f32), Ray, SampleRng) {
+        let (width, height) = (self.width, self.height);
+        let s = self.sampling;
+        let pixel = (height - 1 - j) as u64 * width as u64 + i as u64;
+        let (ox, oy) = s.sampler.offset(pixel, k as u32, s.seed);
+        let mut rng = SampleRng::new(s.seed, pixel, k as u32, self.n as u32, s.sampler.pattern());
+        let side = width.max(height) as f32;
         let x = (i as f32 + ox - width as f32 / 2.0) / side;
         let y = (j as f32 + oy - height as f32 / 2.0) / side;
-        if scene.camera.has_lens() {
-            scene.camera.lens_ray(x, y, rng.next2())
+        let camera = &self.scene.camera;
+        let ray = if camera.has_lens() {
+            camera.lens_ray(x, y, rng.next2())
         } else {
-            scene.camera.ray(x, y)
+            camera.ray(x, y)
+        };
+        ((ox, oy), ray, rng)
+    }
+
+    /// Traces pixels `i0..i1` of row `j` (from the bottom) and calls
+    /// `emit(i, samples, stats, seconds)` for each, left to right, with its
+    /// samples, the statistics of their rays, and (`timed`) the seconds
+    /// they took. Packets where the camera allows: a strip of pixels where
+    /// a pixel has one sample (the whole strip is traced even where the
+    /// run cuts it, so it is the same packet in any run), a pixel's
+    /// samples [`PACKET`] at a time otherwise. A strip's time is shared
+    /// evenly among its pixels.
+    fn trace_row(
+        &self,
+        tracer: &Tracer,
+        (i0, i1, j): (u32, u32, u32),
+        own: &mut Vec<SubSample>,
+        timed: bool,
+        mut emit: impl FnMut(u32, &[SubSample], &RayStats, f32),
+    ) {
+        let tmin = self.scene.camera.tmin();
+        let clock = || timed.then(std::time::Instant::now);
+        let seconds = |start: Option<std::time::Instant>| start.map_or(0.0, |t| t.elapsed().as_secs_f32());
+        let mut rays = [Ray::new(Vec3::ZERO, Vec3::Z); PACKET];
+        let mut rngs = [SampleRng::new(0, 0, 0, 1, Pattern::Stratified); PACKET];
+        let mut offsets = [(0.5, 0.5); PACKET];
+        let mut lanes = [RayStats::default(); PACKET];
+        let mut traced = [(Vec3::ZERO, None); PACKET];
+        let sub = |offset, traced| SubSample {
+            offset,
+            sample: Sample::traced(traced),
+        };
+        if self.packets && self.n == 1 {
+            let mut i = i0;
+            while i < i1 {
+                let s0 = i - i % STRIP;
+                let len = ((s0 + STRIP).min(self.width) - s0) as usize;
+                for k in 0..len {
+                    (offsets[k], rays[k], rngs[k]) = self.sample(s0 + k as u32, j, 0);
+                    lanes[k] = RayStats::default();
+                }
+                let start = clock();
+                tracer.trace_eye_packet(
+                    &rays[..len],
+                    tmin,
+                    &mut rngs[..len],
+                    &mut lanes[..len],
+                    &mut traced[..len],
+                );
+                let share = seconds(start) / len as f32;
+                let end = (s0 + len as u32).min(i1);
+                for p in i..end {
+                    let k = (p - s0) as usize;
+                    own.clear();
+                    own.push(sub(offsets[k], traced[k]));
+                    emit(p, own, &lanes[k], share);
+                }
+                i = end;
+            }
+            return;
         }
-    };
-    let sub = |offset, traced| SubSample {
-        offset,
-        sample: Sample::traced(traced),
-    };
-    // A pixel's samples in pairs where the camera's rays share an origin,
-    // as `render` pairs neighbouring pixels; which samples pair depends on
-    // the sample index only.
-    let paired = scene.camera.rays_share_origin();
-    move |i, j, stats, own| {
-        let pixel = (height - 1 - j) as u64 * width as u64 + i as u64;
-        let offset = |k: usize| sampling.sampler.offset(pixel, k as u32, sampling.seed);
-        let rng = |k: usize| SampleRng::new(sampling.seed, pixel, k as u32, n as u32, sampling.sampler.pattern());
-        let mut k = 0;
-        while paired && k + 1 < n {
-            let (oa, ob) = (offset(k), offset(k + 1));
-            let (mut ra, mut rb) = (rng(k), rng(k + 1));
-            let (a, b) = (eye_ray(i, j, oa, &mut ra), eye_ray(i, j, ob, &mut rb));
-            let [sa, sb] = tracer.trace_eye_pair([&a, &b], tmin, [&mut ra, &mut rb], stats);
-            own.extend([sub(oa, sa), sub(ob, sb)]);
-            k += 2;
-        }
-        for k in k..n {
-            let o = offset(k);
-            let mut r = rng(k);
-            let ray = eye_ray(i, j, o, &mut r);
-            own.push(sub(o, tracer.trace_eye(&ray, tmin, paired, &mut r, stats)));
+        for i in i0..i1 {
+            own.clear();
+            let mut pixel = RayStats::default();
+            let start = clock();
+            if self.packets {
+                for first in (0..self.n).step_by(PACKET) {
+                    let len = (self.n - first).min(PACKET);
+                    for k in 0..len {
+                        (offsets[k], rays[k], rngs[k]) = self.sample(i, j, first + k);
+                        lanes[k] = RayStats::default();
+                    }
+                    tracer.trace_eye_packet(
+                        &rays[..len],
+                        tmin,
+                        &mut rngs[..len],
+                        &mut lanes[..len],
+                        &mut traced[..len],
+                    );
+                    for k in 0..len {
+                        pixel.merge(&lanes[k]);
+                        own.push(sub(offsets[k], traced[k]));
+                    }
+                }
+            } else {
+                for k in 0..self.n {
+                    let (offset, ray, mut rng) = self.sample(i, j, k);
+                    own.push(sub(offset, tracer.trace_eye(&ray, tmin, false, &mut rng, &mut pixel)));
+                }
+            }
+            emit(i, own, &pixel, seconds(start));
         }
     }
 }
@@ -603,8 +683,7 @@ pub fn render_costs(
     sampling: &Sampling,
     progress: &Progress,
 ) -> (Vec<PixelCost>, RayStats) {
-    let trace_pixel = pixel_tracer(scene, tracer, size, sampling);
-    let n = sampling.sampler.count() as usize;
+    let eyes = EyeSamples::new(scene, size, sampling).for_tracer(tracer);
     render_tiles(
         size.0,
         size.1,
@@ -612,18 +691,15 @@ pub fn render_costs(
         PixelCost::default(),
         progress,
         |i0, i1, j, stats, out| {
-            let mut own = Vec::with_capacity(n);
-            for i in i0..i1 {
-                own.clear();
-                let before = *stats;
-                let start = std::time::Instant::now();
-                trace_pixel(i, j, stats, &mut own);
+            let mut own = Vec::with_capacity(eyes.n);
+            eyes.trace_row(tracer, (i0, i1, j), &mut own, true, |_, _, s, seconds| {
+                stats.merge(s);
                 out.push(PixelCost {
-                    tests: stats.intersections - before.intersections,
-                    cells: stats.cells_traversed - before.cells_traversed,
-                    seconds: start.elapsed().as_secs_f32(),
+                    tests: s.intersections,
+                    cells: s.cells_traversed,
+                    seconds,
                 });
-            }
+            });
         },
     )
 }

@@ -4,7 +4,7 @@
 use super::light::{Illumination, illuminate};
 use super::material::Materials;
 use super::sampling::SampleRng;
-use crate::accel::Accelerator;
+use crate::accel::{Accelerator, PACKET, Segment};
 use crate::geometry::Ray;
 use crate::scene::LightDesc;
 use crate::stats::RayStats;
@@ -23,6 +23,10 @@ pub struct ShadingOptions {
     /// Shadow samples per shading point for each area light
     /// (`-light_samples`).
     pub light_samples: u32,
+    /// Eye rays traced in packets where the camera's rays share an origin
+    /// (`-no_packets` turns it off): the same picture, faster; the counts
+    /// of tests differ.
+    pub eye_packets: bool,
 }
 
 impl Default for ShadingOptions {
@@ -33,6 +37,7 @@ impl Default for ShadingOptions {
             bounces: 0,
             min_weight: 0.0,
             light_samples: 1,
+            eye_packets: true,
         }
     }
 }
@@ -139,10 +144,9 @@ impl Tracer<'_> {
     }
 
     /// The eye ray's trace, also returning its hit for depth and normal
-    /// images. `pairable`: the camera's eye rays may go in pairs
-    /// ([`Tracer::trace_eye_pair`]), so this one is found as a pair finds
-    /// each of its rays ([`crate::accel::Accelerator::intersect_eye`]) and
-    /// its hit and statistics do not depend on its neighbours.
+    /// images. `pairable`: the camera's eye rays may go in packets
+    /// ([`Tracer::trace_eye_packet`]), so this one is found as a packet
+    /// finds each of its rays ([`crate::accel::Accelerator::intersect_eye`]).
     pub fn trace_eye(
         &self,
         ray: &Ray,
@@ -161,24 +165,32 @@ impl Tracer<'_> {
         self.shade_eye(ray, hit, rng, stats)
     }
 
-    /// [`Tracer::trace_eye`] for two eye rays, their hits found together
-    /// ([`crate::accel::Accelerator::intersect_pair`]); the same colours,
-    /// hits and statistics as two calls.
-    pub fn trace_eye_pair(
+    /// [`Tracer::trace_eye`] for up to [`PACKET`] eye rays, their hits
+    /// found together ([`crate::accel::Accelerator::intersect_packet`]):
+    /// the same colours and hits as one call each. Ray `k`'s whole tree is
+    /// counted in `stats[k]`; its count of tests depends on the rays beside
+    /// it, so a renderer forms the same packets in any tiling.
+    pub fn trace_eye_packet(
         &self,
-        rays: [&Ray; 2],
+        rays: &[Ray],
         tmin: f32,
-        rngs: [&mut SampleRng; 2],
-        stats: &mut RayStats,
-    ) -> [(Vec3, Option<(f32, Vec3)>); 2] {
-        stats.non_shadow_rays += 2;
-        let inf = f32::INFINITY;
-        let [a, b] = self.accel.intersect_pair(self.world, rays, [tmin; 2], [inf; 2], stats);
-        let [ra, rb] = rngs;
-        [
-            self.shade_eye(rays[0], a, ra, stats),
-            self.shade_eye(rays[1], b, rb, stats),
-        ]
+        rngs: &mut [SampleRng],
+        stats: &mut [RayStats],
+        out: &mut [(Vec3, Option<(f32, Vec3)>)],
+    ) {
+        let n = rays.len();
+        let segs: [Segment; PACKET] = std::array::from_fn(|k| Segment {
+            ray: &rays[k.min(n - 1)],
+            tmin,
+            tmax: f32::INFINITY,
+        });
+        let mut hits = [None; PACKET];
+        self.accel
+            .intersect_packet(self.world, &segs[..n], &mut hits[..n], &mut stats[..n]);
+        for k in 0..n {
+            stats[k].non_shadow_rays += 1;
+            out[k] = self.shade_eye(&rays[k], hits[k], &mut rngs[k], &mut stats[k]);
+        }
     }
 
     fn shade_eye(

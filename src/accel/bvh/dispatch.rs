@@ -8,9 +8,9 @@ use super::layout::Node;
 use super::walk::walkable_together;
 use super::{Bvh, Nodes};
 #[cfg(target_arch = "x86_64")]
-use crate::accel::simd::Avx2;
+use crate::accel::simd::{Avx2, FrustumTest, PacketRays};
 use crate::accel::simd::{BoxTest, SlabRay, with_box_test};
-use crate::accel::{Accelerator, Segment};
+use crate::accel::{Accelerator, PACKET, Segment};
 use crate::geometry::Ray;
 use crate::stats::RayStats;
 use crate::world::{Hit, World};
@@ -23,7 +23,7 @@ use crate::world::{Hit, World};
 /// its own), so every copy returns the same bits.
 #[cfg(target_arch = "x86_64")]
 macro_rules! wide_traversals {
-    ($intersect:ident, $pair:ident, $occluded:ident, $features:tt) => {
+    ($intersect:ident, $pair:ident, $packet:ident, $occluded:ident, $occluded_packet:ident, $features:tt) => {
         impl Bvh {
             /// One ray's closest hit. `FUSED`: the fused octant test (any
             /// ray but an eye ray), or the two-step one the paired walk
@@ -84,6 +84,75 @@ macro_rules! wide_traversals {
                 })
             }
 
+            /// The closest hits of `segs` ([`Accelerator::intersect_packet`]):
+            /// the rays that take the octant test go as one packet per
+            /// octant ([`Bvh::closest_packet`]); a ray alone in its octant,
+            /// or one that takes the general test, walks alone.
+            ///
+            /// # Safety
+            /// The CPU must support the features this copy is compiled for.
+            #[target_feature(enable = $features)]
+            unsafe fn $packet(
+                &self,
+                nodes: &[Node<8>],
+                world: &World,
+                segs: &[Segment],
+                hits: &mut [Option<Hit>],
+                stats: &mut [RayStats],
+            ) {
+                // SAFETY: the caller's promise (which includes AVX2).
+                let (rays, octants, mut alone) = unsafe { octant_packets(segs) };
+                for (signs, &lanes) in octants.iter().enumerate() {
+                    if lanes != 0 {
+                        // SAFETY: the caller's promise (which includes AVX2
+                        // and FMA); the walk tests only nodes' boxes,
+                        // 32-byte aligned.
+                        let frustum = unsafe { FrustumTest::new(&rays, signs as u8, lanes) };
+                        self.closest_packet(nodes, world, segs, frustum, hits, stats);
+                    }
+                }
+                while alone != 0 {
+                    let k = alone.trailing_zeros() as usize;
+                    alone &= alone - 1;
+                    let s = segs[k];
+                    // SAFETY: the caller's promise.
+                    hits[k] = unsafe { self.$intersect::<false>(nodes, world, s.ray, s.tmin, s.tmax, &mut stats[k]) };
+                }
+            }
+
+            /// Whether each of `segs` is blocked
+            /// ([`Accelerator::occluded_packet`]): packets by octant as in
+            /// the closest-hit form ([`Bvh::any_packet`]).
+            ///
+            /// # Safety
+            /// The CPU must support the features this copy is compiled for.
+            #[target_feature(enable = $features)]
+            unsafe fn $occluded_packet(
+                &self,
+                nodes: &[Node<8>],
+                world: &World,
+                segs: &[Segment],
+                blocked: &mut [bool],
+                stats: &mut [RayStats],
+            ) {
+                // SAFETY: the caller's promise (which includes AVX2).
+                let (rays, octants, mut alone) = unsafe { octant_packets(segs) };
+                for (signs, &lanes) in octants.iter().enumerate() {
+                    if lanes != 0 {
+                        // SAFETY: as in the closest-hit form.
+                        let frustum = unsafe { FrustumTest::new(&rays, signs as u8, lanes) };
+                        self.any_packet(nodes, world, segs, frustum, blocked, stats);
+                    }
+                }
+                while alone != 0 {
+                    let k = alone.trailing_zeros() as usize;
+                    alone &= alone - 1;
+                    let s = segs[k];
+                    // SAFETY: the caller's promise.
+                    blocked[k] = unsafe { self.$occluded(nodes, world, s.ray, s.tmin, s.tmax, &mut stats[k]) };
+                }
+            }
+
             /// # Safety
             /// The CPU must support the features this copy is compiled for.
             #[target_feature(enable = $features)]
@@ -114,7 +183,9 @@ macro_rules! wide_traversals {
 wide_traversals!(
     intersect_avx2,
     intersect_pair_avx2,
+    intersect_packet_avx2,
     occluded_avx2,
+    occluded_packet_avx2,
     "avx2,fma,bmi1,bmi2,lzcnt,popcnt"
 );
 // The same code with AVX-512's 32 vector registers (the 256-bit operations
@@ -125,7 +196,9 @@ wide_traversals!(
 wide_traversals!(
     intersect_avx512,
     intersect_pair_avx512,
+    intersect_packet_avx512,
     occluded_avx512,
+    occluded_packet_avx512,
     "avx2,fma,avx512f,avx512vl"
 );
 
@@ -242,6 +315,46 @@ impl Accelerator for Bvh {
         }
     }
 
+    fn intersect_packet(&self, world: &World, segs: &[Segment], hits: &mut [Option<Hit>], stats: &mut [RayStats]) {
+        assert!(segs.len() <= PACKET, "a packet of {} rays", segs.len());
+        match &self.nodes {
+            // SAFETY: as in `intersect`.
+            #[cfg(target_arch = "x86_64")]
+            Nodes::Eight(nodes, Wide::Avx2) if !segs.is_empty() => unsafe {
+                self.intersect_packet_avx2(nodes, world, segs, hits, stats)
+            },
+            #[cfg(target_arch = "x86_64")]
+            Nodes::Eight(nodes, Wide::Avx512) if !segs.is_empty() => unsafe {
+                self.intersect_packet_avx512(nodes, world, segs, hits, stats)
+            },
+            _ => {
+                for (k, s) in segs.iter().enumerate() {
+                    hits[k] = self.intersect_eye(world, s.ray, s.tmin, s.tmax, &mut stats[k]);
+                }
+            }
+        }
+    }
+
+    fn occluded_packet(&self, world: &World, segs: &[Segment], blocked: &mut [bool], stats: &mut [RayStats]) {
+        assert!(segs.len() <= PACKET, "a packet of {} rays", segs.len());
+        match &self.nodes {
+            // SAFETY: as in `intersect`.
+            #[cfg(target_arch = "x86_64")]
+            Nodes::Eight(nodes, Wide::Avx2) if !segs.is_empty() => unsafe {
+                self.occluded_packet_avx2(nodes, world, segs, blocked, stats)
+            },
+            #[cfg(target_arch = "x86_64")]
+            Nodes::Eight(nodes, Wide::Avx512) if !segs.is_empty() => unsafe {
+                self.occluded_packet_avx512(nodes, world, segs, blocked, stats)
+            },
+            _ => {
+                for (k, s) in segs.iter().enumerate() {
+                    blocked[k] = self.occluded(world, s.ray, s.tmin, s.tmax, &mut stats[k]);
+                }
+            }
+        }
+    }
+
     fn occluded(&self, world: &World, ray: &Ray, tmin: f32, tmax: f32, stats: &mut RayStats) -> bool {
         match &self.nodes {
             Nodes::Four(nodes) => self.occluded_four(nodes, world, ray, tmin, tmax, stats),
@@ -252,6 +365,40 @@ impl Accelerator for Bvh {
             Nodes::Eight(nodes, Wide::Avx512) => unsafe { self.occluded_avx512(nodes, world, ray, tmin, tmax, stats) },
         }
     }
+}
+
+/// `segs` (at least one) prepared for packet walks, and split into packets:
+/// the rays of each octant, where two or more take the octant test there
+/// (an interval starting no earlier than the origin, no zero direction
+/// component: [`SlabRay::takes_octant_test`]); the rays left over, as a
+/// mask, walk alone.
+///
+/// # Safety
+/// The CPU must support AVX2.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+unsafe fn octant_packets(segs: &[Segment]) -> (PacketRays, [u32; 8], u32) {
+    let n = segs.len();
+    let mut rays = [(segs[0].ray.origin, segs[0].ray.direction); PACKET];
+    let mut starts_at_origin = 0u32;
+    for (k, s) in segs.iter().enumerate() {
+        rays[k] = (s.ray.origin, s.ray.direction);
+        if s.tmin > -f32::MIN_POSITIVE {
+            starts_at_origin |= 1 << k;
+        }
+    }
+    // SAFETY: the caller's promise.
+    let prepared = unsafe { PacketRays::new(&rays[..n]) };
+    let mut alone = (1u32 << n) - 1;
+    let mut octants = [0u32; 8];
+    for (signs, octant) in octants.iter_mut().enumerate() {
+        let lanes = prepared.in_octant(signs as u8, starts_at_origin);
+        if lanes.count_ones() >= 2 {
+            alone &= !lanes;
+            *octant = lanes;
+        }
+    }
+    (prepared, octants, alone)
 }
 
 /// Two rays' segments.

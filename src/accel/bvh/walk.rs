@@ -4,8 +4,10 @@
 
 use super::Bvh;
 use super::layout::{GENERIC_BIT, LEAF_BIT, NO_HINT, Node, blocks, leaf_range, node_at};
-use crate::accel::Segment;
+#[cfg(target_arch = "x86_64")]
+use crate::accel::simd::FrustumTest;
 use crate::accel::simd::{BoxTest, Ray4, SlabRay, Tri4, Tri8, nearest_lane, origin_slack, widen};
+use crate::accel::{PACKET, Segment};
 use crate::geometry::Ray;
 use crate::stats::RayStats;
 use crate::world::{Hit, PrimRef, World};
@@ -55,17 +57,38 @@ impl<T: Copy> Stack<T> {
     }
 }
 
-impl Stack<(u32, f32)> {
+/// A stack entry's entry distance, which [`Stack::sort_in`] orders by.
+trait Near: Copy {
+    fn near(&self) -> f32;
+}
+
+impl Near for (u32, f32) {
+    #[inline(always)]
+    fn near(&self) -> f32 {
+        self.1
+    }
+}
+
+/// A packet walk's entry: the node or leaf, its entry distance, and (a
+/// leaf) the rays that meet its box.
+impl Near for (u32, f32, u32) {
+    #[inline(always)]
+    fn near(&self) -> f32 {
+        self.1
+    }
+}
+
+impl<T: Near> Stack<T> {
     /// Pushes `v` into the entries from `run` up, which are sorted far to
     /// near (by distance), keeping them so: an insertion step, so the
     /// nearest child pops first. It moves only entries strictly nearer
     /// than `v`, so on equal distances the later push ends on top.
     #[inline(always)]
-    fn sort_in(&mut self, run: usize, v: (u32, f32)) {
+    fn sort_in(&mut self, run: usize, v: T) {
         let mut j = self.len;
         self.push(v);
         // SAFETY: slots below `len` were written by `push`.
-        while j > run && unsafe { self.items[j - 1].assume_init() }.1 < v.1 {
+        while j > run && unsafe { self.items[j - 1].assume_init() }.near() < v.near() {
             self.items[j] = self.items[j - 1];
             j -= 1;
         }
@@ -547,4 +570,349 @@ pub(super) fn walkable_together(rays: [&Ray; 2], tmin: [f32; 2]) -> Option<[Slab
     let slabs = [0, 1].map(|k| SlabRay::of(rays[k]));
     let fits = |k: usize| slabs[k].takes_octant_test(tmin[k]);
     (fits(0) && fits(1) && slabs[0].octant() == slabs[1].octant()).then_some(slabs)
+}
+
+impl Bvh {
+    /// The closest hits of the rays `segs[k]` for the bits `k` of the
+    /// frustum's lanes ([`FrustumTest::lanes`]),
+    /// walked as one packet: one frustum test per node for all of them
+    /// ([`FrustumTest`]), nodes near to far by the packet's entry, and at
+    /// each leaf a test of every ray that has not yet found a hit nearer
+    /// than the leaf's entry. Each ray tests every leaf its own walk
+    /// would, and its leaves the same way, so its hit is the one a walk of
+    /// its own finds; its tests are counted in `stats[k]`.
+    #[cfg(target_arch = "x86_64")]
+    #[inline(always)]
+    pub(super) fn closest_packet(
+        &self,
+        nodes: &[Node<8>],
+        world: &World,
+        segs: &[Segment],
+        frustum: FrustumTest<'_>,
+        hits: &mut [Option<Hit>],
+        stats: &mut [RayStats],
+    ) {
+        let lanes = frustum.lanes();
+        let n = segs.len();
+        debug_assert!(n <= PACKET && lanes != 0 && lanes >> n == 0);
+        // Each ray's state in arrays of its own, not a [`LeafQuery`] each:
+        // setting sixteen of those up cost more than a walk of a packet
+        // that misses.
+        let mut best: [Option<Hit>; PACKET] = [None; PACKET];
+        let mut t_limit = [f32::INFINITY; PACKET];
+        let mut slack = [f32::NAN; PACKET];
+        let mut cull = [f32::INFINITY; PACKET];
+        let mut starts = [0f32; PACKET];
+        let mut tmin = f32::INFINITY;
+        let mut m = lanes;
+        while m != 0 {
+            let k = m.trailing_zeros() as usize;
+            m &= m - 1;
+            let Segment { ray, tmin: t0, tmax } = segs[k];
+            best[k] = world.closest_plane(ray, t0, tmax, &mut stats[k]);
+            let t_best = best[k].map_or(tmax, |h| h.t);
+            t_limit[k] = Hit::test_limit(t_best, best[k]);
+            cull[k] = t_best;
+            if t_best != f32::INFINITY {
+                cull[k] = packet_cull(ray, best[k], t_limit[k], &mut slack[k]);
+            }
+            tmin = tmin.min(t0);
+            starts[k] = t0;
+        }
+        let far_of = |cull: &[f32; PACKET]| {
+            let mut far = f32::NEG_INFINITY;
+            let mut m = lanes;
+            while m != 0 {
+                far = far.max(cull[m.trailing_zeros() as usize]);
+                m &= m - 1;
+            }
+            far
+        };
+        let mut far = far_of(&cull);
+        let mut stack = Stack::<(u32, f32, u32)>::new();
+        let (mut cur, mut cur_near, mut cur_lanes) = (0u32, tmin, lanes);
+        if !nodes.is_empty() {
+            'walk: loop {
+                if cur & LEAF_BIT == 0 {
+                    let node = node_at(nodes, cur);
+                    let (dist, mut mask, meeting) =
+                        packet_children(node, &frustum, (tmin, far), lanes, (&starts, &cull));
+                    if mask != 0 {
+                        let first = mask.trailing_zeros() as usize;
+                        mask &= mask - 1;
+                        if mask == 0 {
+                            (cur, cur_near, cur_lanes) = (node.child[first], dist[first], meeting[first]);
+                            continue;
+                        }
+                        // Two or more: push them all, the nearest on top
+                        // (as the one-ray walk sorts), and go on with it.
+                        let run = stack.len;
+                        stack.push((node.child[first], dist[first], meeting[first]));
+                        while mask != 0 {
+                            let lane = mask.trailing_zeros() as usize;
+                            mask &= mask - 1;
+                            stack.sort_in(run, (node.child[lane], dist[lane], meeting[lane]));
+                        }
+                        let Some((entry, near, rays)) = stack.pop() else {
+                            unreachable!("two entries were pushed")
+                        };
+                        (cur, cur_near, cur_lanes) = (entry, near, rays);
+                        continue;
+                    }
+                } else {
+                    let mut changed = false;
+                    let mut m = cur_lanes;
+                    while m != 0 {
+                        let k = m.trailing_zeros() as usize;
+                        m &= m - 1;
+                        // The packet's entry is no later than this ray's, so
+                        // a ray skips only a leaf its own walk would.
+                        if cur_near > cull[k] {
+                            continue;
+                        }
+                        let before = t_limit[k];
+                        let seg = segs[k];
+                        self.leaf_closest_lane(world, cur, seg, (&mut t_limit[k], &mut best[k]), &mut stats[k]);
+                        if t_limit[k] != before {
+                            cull[k] = packet_cull(seg.ray, best[k], t_limit[k], &mut slack[k]);
+                            changed = true;
+                        }
+                    }
+                    if changed {
+                        far = far_of(&cull);
+                    }
+                }
+                loop {
+                    let Some((entry, near, rays)) = stack.pop() else {
+                        break 'walk;
+                    };
+                    if near <= far {
+                        (cur, cur_near, cur_lanes) = (entry, near, rays);
+                        break;
+                    }
+                }
+            }
+        }
+        let mut m = lanes;
+        while m != 0 {
+            let k = m.trailing_zeros() as usize;
+            m &= m - 1;
+            hits[k] = best[k];
+        }
+    }
+
+    /// Whether each ray `segs[k]` for the bits `k` of the frustum's lanes is
+    /// blocked,
+    /// walked as one packet: the frustum test per node, a leaf tested by
+    /// the rays that meet its box and are not yet blocked, each with its
+    /// own one-ray leaf test; the walk ends when every ray is blocked.
+    #[cfg(target_arch = "x86_64")]
+    #[inline(always)]
+    pub(super) fn any_packet(
+        &self,
+        nodes: &[Node<8>],
+        world: &World,
+        segs: &[Segment],
+        frustum: FrustumTest<'_>,
+        blocked: &mut [bool],
+        stats: &mut [RayStats],
+    ) {
+        let lanes = frustum.lanes();
+        let mut open = 0u32;
+        let mut starts = [0f32; PACKET];
+        let mut limits = [f32::NEG_INFINITY; PACKET];
+        let mut tmin = f32::INFINITY;
+        let mut m = lanes;
+        while m != 0 {
+            let k = m.trailing_zeros() as usize;
+            m &= m - 1;
+            let s = segs[k];
+            blocked[k] = world.any_plane(s.ray, s.tmin, s.tmax, &mut stats[k]);
+            if !blocked[k] {
+                open |= 1 << k;
+                starts[k] = s.tmin;
+                // As the one-ray walk's interval end (`any_walk`).
+                limits[k] = widen(s.tmax, origin_slack(s.ray));
+                tmin = tmin.min(s.tmin);
+            }
+        }
+        if open == 0 || nodes.is_empty() {
+            return;
+        }
+        let far_of = |open: u32, limits: &[f32; PACKET]| {
+            let (mut far, mut m) = (f32::NEG_INFINITY, open);
+            while m != 0 {
+                far = far.max(limits[m.trailing_zeros() as usize]);
+                m &= m - 1;
+            }
+            far
+        };
+        let mut far = far_of(open, &limits);
+        let mut stack = Stack::<(u32, u32)>::new();
+        let (mut cur, mut cur_lanes) = (0u32, open);
+        loop {
+            if cur & LEAF_BIT == 0 {
+                let node = node_at(nodes, cur);
+                let (_, mut mask, meeting) =
+                    packet_children(node, &frustum, (tmin, far), cur_lanes, (&starts, &limits));
+                if mask != 0 {
+                    let first = mask.trailing_zeros() as usize;
+                    mask &= mask - 1;
+                    while mask != 0 {
+                        let lane = mask.trailing_zeros() as usize;
+                        mask &= mask - 1;
+                        stack.push((node.child[lane], meeting[lane]));
+                    }
+                    (cur, cur_lanes) = (node.child[first], meeting[first]);
+                    continue;
+                }
+            } else {
+                let mut m = cur_lanes & open;
+                let before = open;
+                while m != 0 {
+                    let k = m.trailing_zeros() as usize;
+                    m &= m - 1;
+                    if self.leaf_any_lane(world, cur, segs[k], &mut stats[k]) {
+                        blocked[k] = true;
+                        open &= !(1 << k);
+                    }
+                }
+                if open == 0 {
+                    return;
+                }
+                if open != before {
+                    far = far_of(open, &limits);
+                }
+            }
+            loop {
+                let Some((entry, rays)) = stack.pop() else {
+                    return;
+                };
+                if rays & open != 0 {
+                    (cur, cur_lanes) = (entry, rays & open);
+                    break;
+                }
+            }
+        }
+    }
+
+    /// [`Bvh::leaf_any`] of an 8-wide leaf for one ray of a packet.
+    #[cfg(target_arch = "x86_64")]
+    #[inline(always)]
+    fn leaf_any_lane(&self, world: &World, entry: u32, seg: Segment, stats: &mut RayStats) -> bool {
+        if entry & GENERIC_BIT != 0 {
+            return self.leaf_any::<8>(world, entry, seg, &Ray4::new(seg.ray), stats);
+        }
+        let (first, count) = leaf_range(entry);
+        let (record, lanes) = self.leaf_record(first, count);
+        // SAFETY: as in `leaf_closest`.
+        let (_, mask) = unsafe { record.intersect_avx(seg.ray, seg.tmin, seg.tmax) };
+        let mask = (mask & lanes) >> (4 * (first & 1));
+        // The lanes a one-at-a-time loop would have tested, as `leaf_any`.
+        stats.intersections += if mask != 0 {
+            mask.trailing_zeros() as u64 + 1
+        } else {
+            count as u64
+        };
+        mask != 0
+    }
+
+    /// [`Bvh::leaf_closest`] of an 8-wide leaf for one ray of a packet,
+    /// whose best so far and its test limit are `held`.
+    #[cfg(target_arch = "x86_64")]
+    #[inline(always)]
+    fn leaf_closest_lane(
+        &self,
+        world: &World,
+        entry: u32,
+        seg: Segment,
+        held: (&mut f32, &mut Option<Hit>),
+        stats: &mut RayStats,
+    ) {
+        let (t_limit, best) = held;
+        if entry & GENERIC_BIT == 0 {
+            let (first, count) = leaf_range(entry);
+            stats.intersections += count as u64;
+            let (record, lanes) = self.leaf_record(first, count);
+            // SAFETY: 8-wide nodes are traced only by the AVX2 and AVX-512
+            // copies, on CPUs that have them.
+            let (t, mask) = unsafe { record.intersect_avx(seg.ray, seg.tmin, *t_limit) };
+            if let Some((lane, t)) = nearest_lane(&t, mask & lanes, |l| self.record_prim(first, l)) {
+                let prim = self.record_prim(first, lane);
+                if Hit::beats(t, prim, best.map_or(f32::INFINITY, |b| b.t), *best) {
+                    *t_limit = Hit::limit_above(t);
+                    *best = Some(Hit { t, prim });
+                }
+            }
+            return;
+        }
+        // Other shapes: rare in a packet's leaves; the one-ray leaf test.
+        let mut q = LeafQuery {
+            ray: seg.ray,
+            ray4: Ray4::new(seg.ray),
+            tmin: seg.tmin,
+            t_limit: *t_limit,
+            best: *best,
+        };
+        self.leaf_closest::<8>(world, entry, &mut q, stats);
+        (*t_limit, *best) = (q.t_limit, q.best);
+    }
+}
+
+/// The children of `node` a packet of the rays `lanes` steps into: the
+/// frustum's entry per lane, the mask of children it meets within `(tmin,
+/// far)`, and the rays that go into each. A leaf child is tested ray by
+/// ray ([`FrustumTest::rays_meeting`], each ray over `starts[k]` to
+/// `ends[k]`), as one box ray by ray costs less than a leaf's triangles for
+/// every ray, and left out where no ray meets it; an inner child takes all
+/// of `lanes`.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+fn packet_children(
+    node: &Node<8>,
+    frustum: &FrustumTest<'_>,
+    (tmin, far): (f32, f32),
+    lanes: u32,
+    (starts, ends): (&[f32; PACKET], &[f32; PACKET]),
+) -> ([f32; 8], u32, [u32; 8]) {
+    let (dist, mut mask) = frustum.test(&node.boxes, tmin, far);
+    let mut meeting = [lanes; 8];
+    let mut leaves = mask & node_leaf_lanes(node);
+    while leaves != 0 {
+        let lane = leaves.trailing_zeros() as usize;
+        leaves &= leaves - 1;
+        meeting[lane] = frustum.rays_meeting(&node.boxes, lane, lanes, starts, ends);
+        if meeting[lane] == 0 {
+            mask &= !(1 << lane);
+        }
+    }
+    (dist, mask, meeting)
+}
+
+/// The lanes of a node whose child is a leaf, as a mask.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+fn node_leaf_lanes(node: &Node<8>) -> u32 {
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::arch::x86_64::{__m256i, _mm256_castsi256_ps, _mm256_loadu_si256, _mm256_movemask_ps};
+        // SAFETY: reads the node's eight child words; AVX is there where
+        // a packet walks (`FrustumTest::new`'s promise), and the leaf bit
+        // is each word's sign bit.
+        unsafe {
+            let words = _mm256_loadu_si256(node.child.as_ptr() as *const __m256i);
+            _mm256_movemask_ps(_mm256_castsi256_ps(words)) as u32
+        }
+    }
+}
+
+/// A packet ray's cull distance for its best so far, as
+/// [`ClosestWalk::widen_cull`] makes it: the origin's slack worked out the
+/// first time it is needed.
+#[inline(always)]
+fn packet_cull(ray: &Ray, best: Option<Hit>, t_limit: f32, slack: &mut f32) -> f32 {
+    if slack.is_nan() {
+        *slack = origin_slack(ray);
+    }
+    widen(best.map_or(t_limit, |b| b.t), *slack)
 }

@@ -729,6 +729,299 @@ impl<const FUSED: bool> BoxTest<8> for Avx2<GeneralTest, FUSED> {
     }
 }
 
+/// Up to 16 rays prepared for slab tests together: their origins and
+/// reciprocal directions structure-of-arrays (the bits [`SlabRay::new`]
+/// computes for each), and which of them take the octant test in which
+/// octant.
+#[cfg(target_arch = "x86_64")]
+#[derive(Clone, Copy, Debug)]
+#[repr(C, align(32))]
+pub struct PacketRays {
+    /// `inv_dir[axis][k]` and `inv_far[axis][k]` of ray `k`.
+    inv: [[f32; 16]; 3],
+    inv_far: [[f32; 16]; 3],
+    /// `origin[axis][k]` of ray `k`, `-0` stored as `+0` (as `OctantRay`).
+    origin: [[f32; 16]; 3],
+    /// Bit `k` set where ray `k` is oblique ([`SlabRay::is_oblique`]).
+    oblique: u32,
+    /// Per axis, bit `k` set where ray `k`'s direction is negative.
+    negative: [u32; 3],
+}
+
+#[cfg(target_arch = "x86_64")]
+impl PacketRays {
+    /// The rays `rays[k]` (origin, direction), `k < rays.len() <= 16`.
+    ///
+    /// # Safety
+    /// The CPU must support AVX2.
+    #[inline(always)]
+    pub unsafe fn new(rays: &[(Vec3A, Vec3A)]) -> Self {
+        use std::arch::x86_64::*;
+        let n = rays.len();
+        debug_assert!((1..=16).contains(&n));
+        let mut d = [[1f32; 16]; 3];
+        let mut origin = [[0f32; 16]; 3];
+        for (k, (o, dir)) in rays.iter().enumerate() {
+            for ((d, origin), (dir, o)) in d
+                .iter_mut()
+                .zip(&mut origin)
+                .zip(dir.to_array().into_iter().zip(o.to_array()))
+            {
+                d[k] = dir;
+                origin[k] = o + 0.0;
+            }
+        }
+        let mut rays = PacketRays {
+            inv: [[0.0; 16]; 3],
+            inv_far: [[0.0; 16]; 3],
+            origin,
+            oblique: (1 << n) - 1,
+            negative: [0; 3],
+        };
+        // SAFETY (caller): AVX2.
+        unsafe {
+            for (a, d) in d.iter().enumerate() {
+                for half in 0..2 {
+                    let v = _mm256_loadu_ps(d[8 * half..].as_ptr());
+                    let zero = _mm256_cmp_ps::<_CMP_EQ_OQ>(v, _mm256_setzero_ps());
+                    // As `reciprocal`: 0 for a zero component.
+                    let inv = _mm256_andnot_ps(zero, _mm256_div_ps(_mm256_set1_ps(1.0), v));
+                    let far = _mm256_mul_ps(inv, _mm256_set1_ps(FAR_SCALE));
+                    _mm256_storeu_ps(rays.inv[a][8 * half..].as_mut_ptr(), inv);
+                    _mm256_storeu_ps(rays.inv_far[a][8 * half..].as_mut_ptr(), far);
+                    let abs_far = _mm256_andnot_ps(_mm256_set1_ps(-0.0), far);
+                    let finite = _mm256_cmp_ps::<_CMP_LT_OQ>(abs_far, _mm256_set1_ps(f32::INFINITY));
+                    let fits = _mm256_andnot_ps(zero, finite);
+                    let at = 8 * half;
+                    rays.oblique &= !((!(_mm256_movemask_ps(fits) as u32) & 0xff) << at);
+                    let neg = _mm256_cmp_ps::<_CMP_LT_OQ>(inv, _mm256_setzero_ps());
+                    rays.negative[a] |= (_mm256_movemask_ps(neg) as u32) << at;
+                }
+            }
+        }
+        rays.oblique &= (1 << n) - 1;
+        rays
+    }
+
+    /// The rays of octant `signs` ([`SlabRay::octant`]) among `lanes`
+    /// that are oblique.
+    #[inline(always)]
+    pub fn in_octant(&self, signs: u8, lanes: u32) -> u32 {
+        let mut m = lanes & self.oblique;
+        for a in 0..3 {
+            m &= if signs & (1 << a) != 0 {
+                self.negative[a]
+            } else {
+                !self.negative[a]
+            };
+        }
+        m
+    }
+}
+
+/// The box test of a packet of rays in one octant: one 8-wide test for the
+/// whole packet, which accepts every box that any of its rays' two-step
+/// octant tests accepts (`kernels::octant`), so a walk with it visits
+/// every node each ray's own walk would.
+///
+/// Per axis, a ray's distance to a face is the difference `face - origin`
+/// times the ray's reciprocal direction (signed: the octant form's `|inv|`
+/// with the sign folded into the difference gives the same bits). Rounding
+/// is monotonic, and a product over an interval of differences and one of
+/// reciprocals is smallest and largest at the intervals' ends; so the
+/// smallest and the largest of the four products of the packet's extreme
+/// differences and reciprocals bound the rays' computed entries below and
+/// their exits above. (Rays from one point, eye rays of a pinhole camera,
+/// have one difference per face.) Plain float maxima
+/// and minima then combine them: a ray's test accepts a box only where all
+/// its exit operands are `+0` or more, and there the integer form it uses
+/// and the float form agree (elsewhere the float form accepts more).
+#[cfg(target_arch = "x86_64")]
+#[derive(Clone, Copy, Debug)]
+pub struct FrustumTest<'a> {
+    rays: &'a PacketRays,
+    /// The rays of the packet, as a mask.
+    lanes: u32,
+    /// Smallest and largest origin coordinate over the packet, per axis.
+    origin: [[f32; 2]; 3],
+    /// Whether the rays leave one point (eye rays of a pinhole camera):
+    /// then one difference per face, two products instead of four.
+    one_origin: bool,
+    /// Rows of [`Boxes::planes`] holding the faces the rays enter and
+    /// leave through, per axis.
+    near_row: [usize; 3],
+    far_row: [usize; 3],
+    /// Smallest and largest `inv_dir` and `inv_far` over the packet.
+    inv: [[f32; 2]; 3],
+    inv_far: [[f32; 2]; 3],
+}
+
+#[cfg(target_arch = "x86_64")]
+impl<'a> FrustumTest<'a> {
+    /// The test of the rays of `lanes` (at least one), which must all be
+    /// oblique and in octant `signs` ([`PacketRays::in_octant`]).
+    ///
+    /// # Safety
+    /// As [`Avx2::new`]: the CPU must support AVX2 and FMA, and the boxes
+    /// tested must be 32-byte aligned.
+    #[inline(always)]
+    pub unsafe fn new(rays: &'a PacketRays, signs: u8, lanes: u32) -> Self {
+        use std::arch::x86_64::*;
+        debug_assert!(lanes != 0 && rays.in_octant(signs, lanes) == lanes);
+        let mut inv = [[0f32; 2]; 3];
+        let mut inv_far = inv;
+        let mut origin = inv;
+        // SAFETY (caller): AVX2.
+        unsafe {
+            // The lanes outside the packet set to a value that changes no
+            // minimum (maximum), then both halves folded into one. Written
+            // out, not in closures: a closure does not take on this
+            // function's CPU features, and its intrinsics become calls.
+            let bits = _mm256_setr_epi32(1, 2, 4, 8, 16, 32, 64, 128);
+            let keep_lo = _mm256_and_si256(_mm256_set1_epi32((lanes & 0xff) as i32), bits);
+            let keep_lo = _mm256_castsi256_ps(_mm256_cmpeq_epi32(keep_lo, bits));
+            let keep_hi = _mm256_and_si256(_mm256_set1_epi32((lanes >> 8) as i32), bits);
+            let keep_hi = _mm256_castsi256_ps(_mm256_cmpeq_epi32(keep_hi, bits));
+            let pinf = _mm256_set1_ps(f32::INFINITY);
+            let ninf = _mm256_set1_ps(f32::NEG_INFINITY);
+            for (row, out) in [
+                (&rays.inv, &mut inv),
+                (&rays.inv_far, &mut inv_far),
+                (&rays.origin, &mut origin),
+            ] {
+                for a in 0..3 {
+                    let lo = _mm256_loadu_ps(row[a].as_ptr());
+                    let hi = _mm256_loadu_ps(row[a][8..].as_ptr());
+                    let min = _mm256_min_ps(_mm256_blendv_ps(pinf, lo, keep_lo), _mm256_blendv_ps(pinf, hi, keep_hi));
+                    let max = _mm256_max_ps(_mm256_blendv_ps(ninf, lo, keep_lo), _mm256_blendv_ps(ninf, hi, keep_hi));
+                    // Halves of eight, four, two, one.
+                    let min = _mm_min_ps(_mm256_castps256_ps128(min), _mm256_extractf128_ps::<1>(min));
+                    let max = _mm_max_ps(_mm256_castps256_ps128(max), _mm256_extractf128_ps::<1>(max));
+                    let min = _mm_min_ps(min, _mm_movehl_ps(min, min));
+                    let max = _mm_max_ps(max, _mm_movehl_ps(max, max));
+                    let min = _mm_min_ss(min, _mm_shuffle_ps::<1>(min, min));
+                    let max = _mm_max_ss(max, _mm_shuffle_ps::<1>(max, max));
+                    out[a] = [_mm_cvtss_f32(min), _mm_cvtss_f32(max)];
+                }
+            }
+        }
+        FrustumTest {
+            rays,
+            lanes,
+            one_origin: origin.iter().all(|[lo, hi]| lo == hi),
+            origin,
+            near_row: [0, 1, 2].map(|a| face_row(signs, a, false)),
+            far_row: [0, 1, 2].map(|a| face_row(signs, a, true)),
+            inv,
+            inv_far,
+        }
+    }
+
+    /// The packet's rays, as a mask.
+    #[inline(always)]
+    pub fn lanes(&self) -> u32 {
+        self.lanes
+    }
+
+    /// The packet's smallest entry per lane, and the mask of lanes whose box
+    /// some ray of the packet may meet within `[tmin, tmax]` (`tmin` the
+    /// packet's smallest start, `tmax` its largest cull distance).
+    #[inline(always)]
+    pub fn test(&self, b: &Boxes<8>, tmin: f32, tmax: f32) -> ([f32; 8], u32) {
+        use std::arch::x86_64::*;
+        // SAFETY: `FrustumTest::new`'s promise: AVX2, and aligned rows.
+        unsafe {
+            let mut near = _mm256_set1_ps(octant_tmin(tmin));
+            let mut far = _mm256_set1_ps(widen_far(tmax));
+            if self.one_origin {
+                for a in 0..3 {
+                    let o = _mm256_set1_ps(self.origin[a][0]);
+                    let dn = _mm256_sub_ps(_mm256_load_ps(b.planes[self.near_row[a]].as_ptr()), o);
+                    let df = _mm256_sub_ps(_mm256_load_ps(b.planes[self.far_row[a]].as_ptr()), o);
+                    let (lo, hi) = (_mm256_set1_ps(self.inv[a][0]), _mm256_set1_ps(self.inv[a][1]));
+                    let (flo, fhi) = (_mm256_set1_ps(self.inv_far[a][0]), _mm256_set1_ps(self.inv_far[a][1]));
+                    near = _mm256_max_ps(near, _mm256_min_ps(_mm256_mul_ps(dn, lo), _mm256_mul_ps(dn, hi)));
+                    far = _mm256_min_ps(far, _mm256_max_ps(_mm256_mul_ps(df, flo), _mm256_mul_ps(df, fhi)));
+                }
+                let hit = _mm256_cmp_ps::<_CMP_LE_OQ>(near, far);
+                let mut out = [0f32; 8];
+                _mm256_storeu_ps(out.as_mut_ptr(), near);
+                return (out, _mm256_movemask_ps(hit) as u32);
+            }
+            for a in 0..3 {
+                // The differences to the packet's largest origin are the
+                // smallest, to its smallest the largest.
+                let (o_lo, o_hi) = (_mm256_set1_ps(self.origin[a][0]), _mm256_set1_ps(self.origin[a][1]));
+                let near_face = _mm256_load_ps(b.planes[self.near_row[a]].as_ptr());
+                let far_face = _mm256_load_ps(b.planes[self.far_row[a]].as_ptr());
+                let (dn_lo, dn_hi) = (_mm256_sub_ps(near_face, o_hi), _mm256_sub_ps(near_face, o_lo));
+                let (df_lo, df_hi) = (_mm256_sub_ps(far_face, o_hi), _mm256_sub_ps(far_face, o_lo));
+                let (lo, hi) = (_mm256_set1_ps(self.inv[a][0]), _mm256_set1_ps(self.inv[a][1]));
+                let (flo, fhi) = (_mm256_set1_ps(self.inv_far[a][0]), _mm256_set1_ps(self.inv_far[a][1]));
+                let entry = _mm256_min_ps(
+                    _mm256_min_ps(_mm256_mul_ps(dn_lo, lo), _mm256_mul_ps(dn_lo, hi)),
+                    _mm256_min_ps(_mm256_mul_ps(dn_hi, lo), _mm256_mul_ps(dn_hi, hi)),
+                );
+                let exit = _mm256_max_ps(
+                    _mm256_max_ps(_mm256_mul_ps(df_lo, flo), _mm256_mul_ps(df_lo, fhi)),
+                    _mm256_max_ps(_mm256_mul_ps(df_hi, flo), _mm256_mul_ps(df_hi, fhi)),
+                );
+                near = _mm256_max_ps(near, entry);
+                far = _mm256_min_ps(far, exit);
+            }
+            let hit = _mm256_cmp_ps::<_CMP_LE_OQ>(near, far);
+            let mut out = [0f32; 8];
+            _mm256_storeu_ps(out.as_mut_ptr(), near);
+            (out, _mm256_movemask_ps(hit) as u32)
+        }
+    }
+
+    /// Which rays of `lanes` (up to 16) meet box `lane` of `b`, each with
+    /// its own interval (`tmin[k]`, and `cull[k]` widened as the one-ray
+    /// test widens its end): the rays in SIMD lanes, one ray's distances
+    /// per lane computed as its own two-step octant test computes them, so
+    /// every ray whose own test accepts the box is in the mask.
+    #[inline(always)]
+    pub fn rays_meeting(&self, b: &Boxes<8>, lane: usize, lanes: u32, tmin: &[f32; 16], cull: &[f32; 16]) -> u32 {
+        use std::arch::x86_64::*;
+        let mut mask = 0;
+        // SAFETY: `FrustumTest::new`'s promise: AVX2.
+        unsafe {
+            for half in 0..2 {
+                if (lanes >> (8 * half)) & 0xff == 0 {
+                    continue;
+                }
+                let at = 8 * half;
+                let mut near = _mm256_loadu_ps(tmin[at..].as_ptr());
+                near = _mm256_max_ps(near, _mm256_setzero_ps());
+                let end = _mm256_loadu_ps(cull[at..].as_ptr());
+                let abs_end = _mm256_andnot_ps(_mm256_set1_ps(-0.0), end);
+                let mut far = _mm256_add_ps(end, _mm256_mul_ps(abs_end, _mm256_set1_ps(FAR_SLACK)));
+                for a in 0..3 {
+                    let (near_face, far_face) = (b.planes[self.near_row[a]][lane], b.planes[self.far_row[a]][lane]);
+                    let (dn, df) = if self.one_origin {
+                        let o = self.origin[a][0];
+                        (_mm256_set1_ps(near_face - o), _mm256_set1_ps(far_face - o))
+                    } else {
+                        let o = _mm256_loadu_ps(self.rays.origin[a][at..].as_ptr());
+                        (
+                            _mm256_sub_ps(_mm256_set1_ps(near_face), o),
+                            _mm256_sub_ps(_mm256_set1_ps(far_face), o),
+                        )
+                    };
+                    let inv = _mm256_loadu_ps(self.rays.inv[a][at..].as_ptr());
+                    let inv_far = _mm256_loadu_ps(self.rays.inv_far[a][at..].as_ptr());
+                    near = _mm256_max_ps(near, _mm256_mul_ps(dn, inv));
+                    far = _mm256_min_ps(far, _mm256_mul_ps(df, inv_far));
+                }
+                let hit = _mm256_movemask_ps(_mm256_cmp_ps::<_CMP_LE_OQ>(near, far)) as u32;
+                mask |= hit << at;
+            }
+        }
+        mask & lanes
+    }
+}
+
 /// Runs `$body` with `$t` bound to the box test that fits the slab ray and
 /// an interval starting at `$tmin`: one of the eight fixed-octant tests
 /// where [`SlabRay::takes_octant_test`], the general test otherwise. Each

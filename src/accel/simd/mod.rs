@@ -9,13 +9,13 @@ pub mod boxes;
 pub mod lanes;
 pub mod tri;
 
-#[cfg(target_arch = "x86_64")]
-pub use boxes::Avx2;
 pub(crate) use boxes::with_box_test;
 pub use boxes::{
     Aligned, BoxTest, Boxes, Boxes4, Boxes8, GeneralTest, OctantTest, SlabRay, intersect_octant_scalar,
     intersect_scalar,
 };
+#[cfg(target_arch = "x86_64")]
+pub use boxes::{Avx2, FrustumTest, PacketRays};
 pub use tri::{Ray4, Tri4, Tri8};
 
 use crate::geometry::Ray;
