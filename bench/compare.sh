@@ -13,7 +13,6 @@
 set -euo pipefail
 here=$(cd "$(dirname "$0")/.." && pwd)
 shared=${GRIDTRACE_SHARED:-$(cd "$here/.." && pwd)/shared}
-tool="$shared/tools/embree-bench"
 old=$(realpath "$1")
 new=$(realpath "$2")
 rep=${3:-3}
@@ -21,23 +20,15 @@ scale=${4:-1}
 work=$(mktemp -d "${TMPDIR:-/tmp}/compare.XXXXXX")
 trap 'rm -rf "$work"' EXIT
 
-if ! [ -e /usr/include/embree3/rtcore.h ]; then
-    apt-get update -qq && apt-get install -y -qq libembree-dev >/dev/null
-fi
-EMBREE_BENCH_DIR="$work/eb" "$tool/build.sh" >&2
-eb="$work/eb/embree_bench"
-python3 "$tool/gen_meshes.py" "$work" --scale "$scale" >&2
-ln -s "$shared/scenes/meshes/stanford-bunny.obj" "$work/bunny.obj"
+# shellcheck source=bench/reference.sh
+source "$here/bench/reference.sh"
 
 rays() { # name, camera args...
     local name=$1; shift
     "$eb" --obj "$work/$name.obj" --size 1024x1024 "$@" --quality high --modes 1 --incoherent \
         --repeat 1 --threads 1 --write-rays "$work/$name" >/dev/null
 }
-rays bunny   --pos -0.0168,0.11,0.25 --dir 0,0,-1    --fov 45
-rays sphere  --pos 0,0,3             --dir 0,0,-1    --fov 45
-rays terrain --pos 0,1.3,1.3         --dir 0,-0.9,-1 --fov 50
-rays stadium --pos 0,0.5,5           --dir 0,-0.1,-1 --fov 45
+reference_cameras rays
 
 log="$work/log"
 : > "$log"

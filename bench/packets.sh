@@ -16,19 +16,13 @@
 set -euo pipefail
 here=$(cd "$(dirname "$0")/.." && pwd)
 shared=${GRIDTRACE_SHARED:-$(cd "$here/.." && pwd)/shared}
-tool="$shared/tools/embree-bench"
 rep=${1:-5}
 scale=${2:-1}
 work=$(mktemp -d "${TMPDIR:-/tmp}/packets.XXXXXX")
 trap 'rm -rf "$work"' EXIT
 
-if ! [ -e /usr/include/embree3/rtcore.h ]; then
-    apt-get update -qq && apt-get install -y -qq libembree-dev >/dev/null
-fi
-EMBREE_BENCH_DIR="$work/eb" "$tool/build.sh" >&2
-eb="$work/eb/embree_bench"
-python3 "$tool/gen_meshes.py" "$work" --scale "$scale" >&2
-ln -s "$shared/scenes/meshes/stanford-bunny.obj" "$work/bunny.obj"
+# shellcheck source=bench/reference.sh
+source "$here/bench/reference.sh"
 cargo build --release --quiet --manifest-path "$here/Cargo.toml"
 gt="$here/target/release/gridtrace"
 
@@ -49,10 +43,7 @@ run() { # name, camera args...
     done
 }
 for _ in $(seq "${ROUNDS:-3}"); do
-    run bunny   --pos -0.0168,0.11,0.25 --dir 0,0,-1    --fov 45
-    run sphere  --pos 0,0,3             --dir 0,0,-1    --fov 45
-    run terrain --pos 0,1.3,1.3         --dir 0,-0.9,-1 --fov 50
-    run stadium --pos 0,0.5,5           --dir 0,-0.1,-1 --fov 45
+    reference_cameras run
 done
 
 python3 - "$log" <<'PY'
