@@ -69,7 +69,8 @@ impl Camera {
     }
 
     /// True when every eye ray leaves one point (the perspective camera's
-    /// centre), which lets a structure walk neighbouring eye rays together.
+    /// centre), bit for bit: a packet of its eye rays then has one origin,
+    /// and the BVH's frustum test one difference per face.
     pub fn rays_share_origin(&self) -> bool {
         matches!(self.projection, Projection::Perspective { lens_radius, .. } if lens_radius == 0.0)
     }
@@ -151,8 +152,8 @@ mod tests {
         let r = cam.ray(0.5, 0.0);
         assert!((r.direction() - Vec3::new(1.0, 0.0, -1.0).normalize()).length() < 1e-6);
         assert_eq!(cam.tmin(), 0.0);
-        // Every eye ray leaves the centre, bit for bit (what lets the
-        // renderer hand neighbouring eye rays to the BVH as a pair).
+        // Every eye ray leaves the centre, bit for bit (what gives a
+        // packet of them one origin).
         assert!(cam.rays_share_origin());
         assert_eq!(cam.ray(0.3, -0.2).origin, cam.ray(-0.1, 0.4).origin);
     }

@@ -615,7 +615,7 @@ impl<'a> EyeSamples<'a> {
             } else {
                 for k in 0..self.n {
                     let (offset, ray, mut rng) = self.sample(i, j, k);
-                    own.push(sub(offset, tracer.trace_eye(&ray, tmin, false, &mut rng, &mut pixel)));
+                    own.push(sub(offset, tracer.trace_eye(&ray, tmin, &mut rng, &mut pixel)));
                 }
             }
             emit(i, own, &pixel, seconds(start));

@@ -144,24 +144,16 @@ impl Tracer<'_> {
     }
 
     /// The eye ray's trace, also returning its hit for depth and normal
-    /// images. `pairable`: the camera's eye rays may go in packets
-    /// ([`Tracer::trace_eye_packet`]), so this one is found as a packet
-    /// finds each of its rays ([`crate::accel::Accelerator::intersect_eye`]).
+    /// images (one ray at a time: `-no_packets`).
     pub fn trace_eye(
         &self,
         ray: &Ray,
         tmin: f32,
-        pairable: bool,
         rng: &mut SampleRng,
         stats: &mut RayStats,
     ) -> (Vec3, Option<(f32, Vec3)>) {
         stats.non_shadow_rays += 1;
-        let inf = f32::INFINITY;
-        let hit = if pairable {
-            self.accel.intersect_eye(self.world, ray, tmin, inf, stats)
-        } else {
-            self.accel.intersect(self.world, ray, tmin, inf, stats)
-        };
+        let hit = self.accel.intersect(self.world, ray, tmin, f32::INFINITY, stats);
         self.shade_eye(ray, hit, rng, stats)
     }
 
