@@ -343,7 +343,7 @@ where
 
 /// Ray traces the scene through `tracer` (the normal render).
 pub fn render(scene: &Scene, tracer: &Tracer, width: u32, height: u32, progress: &Progress) -> (Frame, RayStats) {
-    let eyes = EyeSamples::new(scene, (width, height), &Sampling::ONE).for_tracer(tracer);
+    let eyes = EyeSamples::new(scene, tracer, (width, height), &Sampling::ONE);
     render_runs(width, height, progress, |i0, i1, j, stats, out| {
         let mut own = Vec::with_capacity(1);
         eyes.trace_row(tracer, (i0, i1, j), &mut own, false, |_, own, s, _| {
@@ -421,7 +421,7 @@ fn sample_frame(
         offset: (0.5, 0.5),
         sample: Sample::MISS,
     };
-    let eyes = EyeSamples::new(scene, (width, height), sampling).for_tracer(tracer);
+    let eyes = EyeSamples::new(scene, tracer, (width, height), sampling);
     let window = window.unwrap_or(Window::full(width, height));
     // The pixels whose samples the filter reaches from inside the window.
     let margin = sampling.filter.map_or(0, |f| f.support());
@@ -478,6 +478,52 @@ fn sample_frame(
 const STRIP: u32 = PACKET as u32;
 const _: () = assert!(TILE.is_multiple_of(STRIP));
 
+/// One packet of eye rays' samples: their offsets in their pixels, rays,
+/// random numbers, and what tracing them returned and counted.
+struct EyePacket {
+    offsets: [(f32, f32); PACKET],
+    rays: [Ray; PACKET],
+    rngs: [SampleRng; PACKET],
+    stats: [RayStats; PACKET],
+    traced: [(Vec3, Option<(f32, Vec3)>); PACKET],
+}
+
+impl Default for EyePacket {
+    fn default() -> Self {
+        EyePacket {
+            offsets: [(0.5, 0.5); PACKET],
+            rays: [Ray::new(Vec3::ZERO, Vec3::Z); PACKET],
+            rngs: [SampleRng::new(0, 0, 0, 1, Pattern::Stratified); PACKET],
+            stats: [RayStats::default(); PACKET],
+            traced: [(Vec3::ZERO, None); PACKET],
+        }
+    }
+}
+
+impl EyePacket {
+    /// Makes samples `0..len` with `sample(k)` and traces them as one
+    /// packet ([`Tracer::trace_eye_packet`]), each counted on its own.
+    fn trace(
+        &mut self,
+        tracer: &Tracer,
+        tmin: f32,
+        len: usize,
+        sample: impl Fn(usize) -> ((f32, f32), Ray, SampleRng),
+    ) {
+        for k in 0..len {
+            (self.offsets[k], self.rays[k], self.rngs[k]) = sample(k);
+            self.stats[k] = RayStats::default();
+        }
+        tracer.trace_eye_packet(
+            &self.rays[..len],
+            tmin,
+            &mut self.rngs[..len],
+            &mut self.stats[..len],
+            &mut self.traced[..len],
+        );
+    }
+}
+
 /// Where the samples of a frame's pixels come from and how they are
 /// traced: the one walk of a pixel's samples that the plain render, every
 /// sampled render and the cost pass share.
@@ -493,21 +539,15 @@ struct EyeSamples<'a> {
 }
 
 impl<'a> EyeSamples<'a> {
-    fn new(scene: &'a Scene, (width, height): (u32, u32), sampling: &'a Sampling) -> Self {
+    fn new(scene: &'a Scene, tracer: &Tracer, (width, height): (u32, u32), sampling: &'a Sampling) -> Self {
         EyeSamples {
             scene,
             sampling,
             width,
             height,
             n: sampling.sampler.count() as usize,
-            packets: true,
+            packets: tracer.options.eye_packets,
         }
-    }
-
-    /// Packets only where the tracer's options ask for them.
-    fn for_tracer(mut self, tracer: &Tracer) -> Self {
-        self.packets = tracer.options.eye_packets;
-        self
     }
 
     /// Sample `k` of pixel `(i, j)` (`j` from the bottom): its offset in
@@ -551,11 +591,7 @@ impl<'a> EyeSamples<'a> {
         let tmin = self.scene.camera.tmin();
         let clock = || timed.then(std::time::Instant::now);
         let seconds = |start: Option<std::time::Instant>| start.map_or(0.0, |t| t.elapsed().as_secs_f32());
-        let mut rays = [Ray::new(Vec3::ZERO, Vec3::Z); PACKET];
-        let mut rngs = [SampleRng::new(0, 0, 0, 1, Pattern::Stratified); PACKET];
-        let mut offsets = [(0.5, 0.5); PACKET];
-        let mut lanes = [RayStats::default(); PACKET];
-        let mut traced = [(Vec3::ZERO, None); PACKET];
+        let mut packet = EyePacket::default();
         let sub = |offset, traced| SubSample {
             offset,
             sample: Sample::traced(traced),
@@ -565,25 +601,15 @@ impl<'a> EyeSamples<'a> {
             while i < i1 {
                 let s0 = i - i % STRIP;
                 let len = ((s0 + STRIP).min(self.width) - s0) as usize;
-                for k in 0..len {
-                    (offsets[k], rays[k], rngs[k]) = self.sample(s0 + k as u32, j, 0);
-                    lanes[k] = RayStats::default();
-                }
                 let start = clock();
-                tracer.trace_eye_packet(
-                    &rays[..len],
-                    tmin,
-                    &mut rngs[..len],
-                    &mut lanes[..len],
-                    &mut traced[..len],
-                );
+                packet.trace(tracer, tmin, len, |k| self.sample(s0 + k as u32, j, 0));
                 let share = seconds(start) / len as f32;
                 let end = (s0 + len as u32).min(i1);
                 for p in i..end {
                     let k = (p - s0) as usize;
                     own.clear();
-                    own.push(sub(offsets[k], traced[k]));
-                    emit(p, own, &lanes[k], share);
+                    own.push(sub(packet.offsets[k], packet.traced[k]));
+                    emit(p, own, &packet.stats[k], share);
                 }
                 i = end;
             }
@@ -596,20 +622,10 @@ impl<'a> EyeSamples<'a> {
             if self.packets {
                 for first in (0..self.n).step_by(PACKET) {
                     let len = (self.n - first).min(PACKET);
+                    packet.trace(tracer, tmin, len, |k| self.sample(i, j, first + k));
                     for k in 0..len {
-                        (offsets[k], rays[k], rngs[k]) = self.sample(i, j, first + k);
-                        lanes[k] = RayStats::default();
-                    }
-                    tracer.trace_eye_packet(
-                        &rays[..len],
-                        tmin,
-                        &mut rngs[..len],
-                        &mut lanes[..len],
-                        &mut traced[..len],
-                    );
-                    for k in 0..len {
-                        pixel.merge(&lanes[k]);
-                        own.push(sub(offsets[k], traced[k]));
+                        pixel.merge(&packet.stats[k]);
+                        own.push(sub(packet.offsets[k], packet.traced[k]));
                     }
                 }
             } else {
@@ -683,7 +699,7 @@ pub fn render_costs(
     sampling: &Sampling,
     progress: &Progress,
 ) -> (Vec<PixelCost>, RayStats) {
-    let eyes = EyeSamples::new(scene, size, sampling).for_tracer(tracer);
+    let eyes = EyeSamples::new(scene, tracer, size, sampling);
     render_tiles(
         size.0,
         size.1,
