@@ -2,6 +2,7 @@
 //! parsed tree into world-space primitives.
 
 pub mod desc;
+pub mod file;
 pub mod flatten;
 pub mod lexer;
 pub mod obj;

@@ -32,7 +32,7 @@ use std::path::Path;
 const PIECE_BYTES: usize = 4 << 20;
 
 pub fn read_obj_file(path: &Path) -> Result<Mesh> {
-    let bytes = std::fs::read(path).map_err(|e| Error::file(path, e))?;
+    let bytes = super::file::FileBytes::open(path)?;
     // Several pieces a thread, so that a thread held up by the rest of the
     // system leaves its share to the others; one thread reads it whole.
     let threads = rayon::current_num_threads();
@@ -82,12 +82,12 @@ fn parse_pieces(bytes: &[u8], pieces: usize) -> Vec<Piece> {
     }
     bounds.push(bytes.len());
     if bounds.len() == 2 {
-        return vec![Piece::parse(bytes, true)];
+        return vec![Piece::parse(bytes, true, true)];
     }
     bounds
         .par_windows(2)
         .enumerate()
-        .map(|(k, w)| Piece::parse(&bytes[w[0]..w[1]], k == 0))
+        .map(|(k, w)| Piece::parse(&bytes[w[0]..w[1]], k == 0, true))
         .collect()
 }
 
@@ -191,7 +191,10 @@ struct Piece {
 }
 
 impl Piece {
-    fn parse(bytes: &[u8], first: bool) -> Piece {
+    /// The piece's lines read in order; with `plain_lines`, lines in the
+    /// commonest forms take [`Piece::plain_line`] (the tests read files
+    /// both ways and compare).
+    fn parse(bytes: &[u8], first: bool, plain_lines: bool) -> Piece {
         let mut piece = Piece {
             text: std::str::from_utf8(bytes).is_ok() && !bytes.contains(&0),
             ..Piece::default()
@@ -208,6 +211,12 @@ impl Piece {
         };
         let mut line_no = 1u32;
         loop {
+            if plain_lines && let Some(next) = piece.plain_line(bytes, words.at, line_no) {
+                words.at = next;
+                words.line_start = next;
+                line_no += 1;
+                continue;
+            }
             if let Err((column, message)) = piece.statement(&mut words, line_no, first, &mut face, &mut face_normals) {
                 piece.error = Some((line_no, column as u32, message));
                 break;
@@ -224,6 +233,71 @@ impl Piece {
         }
         piece.lines = line_no - 1;
         piece
+    }
+
+    /// The line at `at` when it is in one of the two forms nearly every line
+    /// of a big mesh takes, read in one pass: `v x y z` of plain decimals,
+    /// or `f a b c` (or a quad) of plain positive indices, ended by a line
+    /// feed with nothing else on the line. Returns where the next line
+    /// starts; `None` leaves the line, unread, to [`Piece::statement`].
+    #[inline(always)]
+    fn plain_line(&mut self, b: &[u8], at: usize, line_no: u32) -> Option<usize> {
+        let ends_word = |i: usize| b.get(i).is_some_and(|&c| is_space(c) || c == b'\n');
+        match b.get(at..at + 2)? {
+            b"v " => {
+                let mut i = at + 2;
+                let mut xyz = [0f32; 3];
+                for c in &mut xyz {
+                    i = skip_spaces(b, i);
+                    let (v, len) = fast_f32(&b[i..])?;
+                    i += len;
+                    if !ends_word(i) || !v.is_finite() {
+                        return None;
+                    }
+                    *c = v;
+                }
+                i = skip_spaces(b, i);
+                if b.get(i) != Some(&b'\n') {
+                    return None;
+                }
+                self.positions.push(Vec3::from_array(xyz));
+                Some(i + 1)
+            }
+            b"f " if self.corner_normals.is_empty() => {
+                let mut i = at + 2;
+                let mut corners = [(0u32, 0usize); 4];
+                let mut n = 0;
+                loop {
+                    i = skip_spaces(b, i);
+                    match b.get(i) {
+                        Some(b'\n') => break,
+                        None => return None,
+                        Some(_) if n == corners.len() => return None,
+                        Some(_) => {}
+                    }
+                    let column = i - at + 1;
+                    let vertex = index_digits(b, &mut i).filter(|&v| v > 0)?;
+                    if !ends_word(i) {
+                        return None;
+                    }
+                    corners[n] = (vertex, column);
+                    n += 1;
+                }
+                if n < 3 {
+                    return None;
+                }
+                let mut face = [0u32; 4];
+                for (f, &(vertex, column)) in face.iter_mut().zip(&corners[..n]) {
+                    *f = self.positive_index(vertex as i64, List::Vertex, (line_no, column));
+                }
+                self.triangles.push([face[0], face[1], face[2]]);
+                if n == 4 {
+                    self.triangles.push([face[0], face[2], face[3]]);
+                }
+                Some(i + 1)
+            }
+            _ => None,
+        }
     }
 
     /// The statement on the line `words` is at.
@@ -530,6 +604,13 @@ const fn is_space(b: u8) -> bool {
     matches!(b, b' ' | b'\t' | b'\r' | 0x0b | 0x0c)
 }
 
+fn skip_spaces(b: &[u8], mut i: usize) -> usize {
+    while i < b.len() && is_space(b[i]) {
+        i += 1;
+    }
+    i
+}
+
 /// A face corner's vertex index and its normal index, if it names one:
 /// `v`, `v/t`, `v//n`, `v/t/n`.
 fn corner(word: &[u8]) -> (&[u8], Option<&[u8]>) {
@@ -610,26 +691,14 @@ impl<'a> Words<'a> {
             i += 1;
         }
         let start = i;
-        // Up to nine digits: an index from 1 to 999,999,999.
-        let digits = |i: &mut usize| {
-            let from = *i;
-            let mut value = 0u32;
-            while let Some(&c @ b'0'..=b'9') = b.get(*i)
-                && *i - from < 9
-            {
-                value = value * 10 + (c - b'0') as u32;
-                *i += 1;
-            }
-            (*i > from).then_some(value)
-        };
-        let vertex = digits(&mut i).filter(|&v| v > 0)?;
+        let vertex = index_digits(b, &mut i).filter(|&v| v > 0)?;
         let mut normal = None;
         if b.get(i) == Some(&b'/') {
             i += 1;
-            digits(&mut i);
+            index_digits(b, &mut i);
             if b.get(i) == Some(&b'/') {
                 i += 1;
-                normal = Some(digits(&mut i).filter(|&n| n > 0)?);
+                normal = Some(index_digits(b, &mut i).filter(|&n| n > 0)?);
             }
         }
         if i < b.len() && !ENDS_WORD[b[i] as usize] {
@@ -715,27 +784,107 @@ fn parse_f32(word: &[u8]) -> Option<f32> {
     }
 }
 
+/// Up to nine digits at `text[*i..]`, an index from 0 to 999,999,999,
+/// moving `i` past them; `None` if there are none.
+#[inline(always)]
+fn index_digits(text: &[u8], i: &mut usize) -> Option<u32> {
+    let (mut value, n) = digit_run(text, *i);
+    *i += n;
+    if n == 8 {
+        let (more, m) = digit_run(text, *i);
+        if m > 1 {
+            return None;
+        }
+        value = value * POWERS_OF_TEN_U64[m] + more;
+        *i += m;
+    }
+    (n > 0).then_some(value as u32)
+}
+
+/// `10^n` for the lengths a [`digit_run`] can have.
+const POWERS_OF_TEN_U64: [u64; 9] = [1, 10, 100, 1_000, 10_000, 100_000, 1_000_000, 10_000_000, 100_000_000];
+
+/// The value and the count of the decimal digits (at most eight) that
+/// start `text[i..]`. Where eight bytes remain they are classified and
+/// converted as one word (as simdjson does), which costs what one digit
+/// of a byte loop costs.
+#[inline(always)]
+fn digit_run(text: &[u8], i: usize) -> (u64, usize) {
+    const HIGH: u64 = 0x8080_8080_8080_8080;
+    if let Some(chunk) = text.get(i..i + 8) {
+        let word = u64::from_le_bytes(chunk.try_into().unwrap());
+        if word & HIGH == 0 {
+            // Bytes below 0x80 do not carry into their neighbours: a byte's
+            // top bit is set by adding 0x50 from `0` on, by adding 0x46 from
+            // `:` on.
+            let from_zero = word.wrapping_add(0x5050_5050_5050_5050);
+            let past_nine = word.wrapping_add(0x4646_4646_4646_4646);
+            let not_digit = (!from_zero | past_nine) & HIGH;
+            let n = (not_digit.trailing_zeros() / 8) as usize;
+            if n == 0 {
+                return (0, 0);
+            }
+            // The digits moved to the top, zeros (leading zeros of the
+            // number) below them; the first digit is the lowest byte.
+            let digits = (word & 0x0F0F_0F0F_0F0F_0F0F) << (8 * (8 - n));
+            return (eight_digits(digits), n);
+        }
+    }
+    let mut value = 0;
+    let mut n = 0;
+    while n < 8
+        && let Some(&c @ b'0'..=b'9') = text.get(i + n)
+    {
+        value = value * 10 + (c - b'0') as u64;
+        n += 1;
+    }
+    (value, n)
+}
+
+/// Eight digit values, the most significant in the lowest byte, as one
+/// number: pairs, then fours, then all eight, by shifted multiply-adds.
+#[inline(always)]
+fn eight_digits(word: u64) -> u64 {
+    let pairs = (word.wrapping_mul(10) + (word >> 8)) & 0x00FF_00FF_00FF_00FF;
+    let fours = (pairs.wrapping_mul(100) + (pairs >> 16)) & 0x0000_FFFF_0000_FFFF;
+    (fours.wrapping_mul(10_000) + (fours >> 32)) & 0xFFFF_FFFF
+}
+
+/// All the digits that start `text[*i..]` appended to `value` (exact while
+/// the total stays at 19 digits or fewer), moving `i` past them; with how
+/// many there were.
+#[inline(always)]
+fn digit_string(text: &[u8], i: &mut usize, mut value: u64) -> (u64, usize) {
+    let mut count = 0;
+    loop {
+        let (run, n) = digit_run(text, *i);
+        value = value.wrapping_mul(POWERS_OF_TEN_U64[n]).wrapping_add(run);
+        count += n;
+        *i += n;
+        if n < 8 {
+            return (value, count);
+        }
+    }
+}
+
 /// The number at the start of `text` and the length it takes, when it is a
 /// plain decimal (see [`parse_f32`]).
+#[inline(always)]
 fn fast_f32(text: &[u8]) -> Option<(f32, usize)> {
     let negative = text.first() == Some(&b'-');
     let mut i = (negative || text.first() == Some(&b'+')) as usize;
-    let mut mantissa = 0u64;
-    let start = i;
-    let mut point = None;
-    loop {
-        match text.get(i) {
-            Some(&c @ b'0'..=b'9') => mantissa = mantissa.wrapping_mul(10).wrapping_add((c - b'0') as u64),
-            Some(b'.') if point.is_none() => point = Some(i),
-            _ => break,
-        }
+    let (mut mantissa, mut digits) = digit_string(text, &mut i, 0);
+    let mut exponent = 0;
+    if text.get(i) == Some(&b'.') {
         i += 1;
+        let (m, fraction) = digit_string(text, &mut i, mantissa);
+        mantissa = m;
+        digits += fraction;
+        exponent = -(fraction as i32);
     }
-    let digits = i - start - point.is_some() as usize;
     if digits == 0 || digits > 15 {
         return None;
     }
-    let mut exponent = point.map_or(0, |p| p as i32 + 1 - i as i32);
     if let Some(b'e' | b'E') = text.get(i) {
         i += 1;
         let sign = match text.get(i) {
@@ -761,10 +910,13 @@ fn fast_f32(text: &[u8]) -> Option<(f32, usize)> {
         return None;
     }
     let power = POWERS_OF_TEN[exponent.unsigned_abs() as usize];
+    // At most 15 digits: below 2^50, so the signed conversion (one
+    // instruction, where the unsigned one takes several) is exact.
+    let mantissa = mantissa as i64 as f64;
     let x = if exponent < 0 {
-        mantissa as f64 / power
+        mantissa / power
     } else {
-        mantissa as f64 * power
+        mantissa * power
     };
     // f32 keeps 24 of f64's 53 significant bits: exactly halfway between two
     // f32s, the 29 bits below them read 1000...0.
@@ -862,8 +1014,48 @@ mod tests {
         ]
     }
 
+    /// Lines in or near the forms [`Piece::plain_line`] reads: odd spacing,
+    /// comments, carriage returns, too few or too many words, numbers and
+    /// indices it must leave to the general path.
+    fn near_plain_line() -> impl Strategy<Value = String> {
+        let odd = |words: &'static [&'static str]| prop::sample::select(words).prop_map(str::to_string);
+        let number = prop_oneof![
+            4 => (-2.0f32..2.0).prop_map(|v| format!("{v:.6}")),
+            2 => odd(&["1e5", "1.0.0", "inf", "1.0-2", "-", "123456789012345678"]),
+        ];
+        let index = prop_oneof![
+            2 => (1u32..9).prop_map(|i| i.to_string()),
+            1 => odd(&["0", "-1", "999999999", "1000000000", "12345678901", "2/1", "2//1", "3x"]),
+        ];
+        let gap = prop_oneof![4 => Just(" "), 1 => Just("  "), 1 => Just("\t"), 1 => Just(" \x0b")];
+        let end = prop_oneof![6 => Just(""), 1 => Just("\r"), 1 => Just(" "), 1 => Just(" # c"), 1 => Just("#c")];
+        let words = prop_oneof![
+            (Just("v"), prop::collection::vec(number, 2..5)),
+            (Just("f"), prop::collection::vec(index, 1..7)),
+        ];
+        (words, prop::collection::vec(gap, 7), end).prop_map(|((keyword, words), gaps, end)| {
+            let mut line = keyword.to_string();
+            for (word, gap) in words.iter().zip(&gaps) {
+                line += gap;
+                line += word;
+            }
+            line + end
+        })
+    }
+
     proptest! {
         #![proptest_config(ProptestConfig { cases: 4000, ..ProptestConfig::default() })]
+
+        #[test]
+        fn plain_lines_read_as_the_general_path_reads_them(
+            lines in prop::collection::vec(prop_oneof![near_plain_line(), obj_line()], 0..40),
+            feed in any::<bool>(),
+        ) {
+            let text = lines.join("\n") + if feed { "\n" } else { "" };
+            let path = Path::new("t.obj");
+            let general = join(vec![Piece::parse(text.as_bytes(), true, false)], path).map_err(|e| e.to_string());
+            prop_assert_eq!(parse(&text).map_err(|e| e.to_string()), general);
+        }
 
         #[test]
         fn numbers_read_as_the_standard_parser_reads_them(word in decimal()) {

@@ -22,8 +22,7 @@ use glam::Vec3;
 use std::path::Path;
 
 pub fn read_ply_file(path: &Path) -> Result<Mesh> {
-    let bytes = std::fs::read(path).map_err(|e| Error::file(path, e))?;
-    parse_ply(&bytes, path)
+    parse_ply(&super::file::FileBytes::open(path)?, path)
 }
 
 #[derive(Clone, Copy, Debug, PartialEq)]
