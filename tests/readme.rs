@@ -34,7 +34,7 @@ fn readme_tables_are_the_programs_own() {
             } else {
                 panic!(
                     "README's {name} table differs from the program's; run \
-                     GRIDTRACE_UPDATE_README=1 cargo test --release --test readme. Expected:\n{table}"
+                     GRIDTRACE_UPDATE_README=1 cargo test --profile tests --test readme. Expected:\n{table}"
                 );
             }
         }
