@@ -604,6 +604,7 @@ const fn is_space(b: u8) -> bool {
     matches!(b, b' ' | b'\t' | b'\r' | 0x0b | 0x0c)
 }
 
+/// Where the run of spaces (not line feeds) from `i` ends.
 fn skip_spaces(b: &[u8], mut i: usize) -> usize {
     while i < b.len() && is_space(b[i]) {
         i += 1;
@@ -648,10 +649,7 @@ struct Words<'a> {
 impl<'a> Words<'a> {
     fn next(&mut self) -> Option<(&'a [u8], usize)> {
         let b = self.bytes;
-        let mut i = self.at;
-        while i < b.len() && is_space(b[i]) {
-            i += 1;
-        }
+        let mut i = skip_spaces(b, self.at);
         if i == b.len() || ENDS_WORD[b[i] as usize] {
             self.at = i;
             return None;
@@ -668,10 +666,7 @@ impl<'a> Words<'a> {
     /// it finds finite, read without finding the word's end first.
     fn fast_number(&mut self) -> Option<f32> {
         let b = self.bytes;
-        let mut i = self.at;
-        while i < b.len() && is_space(b[i]) {
-            i += 1;
-        }
+        let i = skip_spaces(b, self.at);
         let (v, end) = fast_f32(&b[i..])?;
         let end = i + end;
         if end < b.len() && !ENDS_WORD[b[end] as usize] {
@@ -686,10 +681,7 @@ impl<'a> Words<'a> {
     /// written, and the word's column.
     fn fast_corner(&mut self) -> Option<(u32, Option<u32>, usize)> {
         let b = self.bytes;
-        let mut i = self.at;
-        while i < b.len() && is_space(b[i]) {
-            i += 1;
-        }
+        let mut i = skip_spaces(b, self.at);
         let start = i;
         let vertex = index_digits(b, &mut i).filter(|&v| v > 0)?;
         let mut normal = None;
